@@ -1,0 +1,138 @@
+"""Export: CasADi functions -> one C99 source, a documented header, flat wrappers and CMake.
+
+Layout of ``DIR`` for an arm named ``NAME``:
+  NAME_casadi.c   CasADi's generated code (internal symbols prefixed ``NAME_casadi_``)
+  NAME.c          flat wrappers ``NAME_<fn>_eval(inputs..., outputs..., work)`` (template)
+  NAME.h          the header: every function's inputs/outputs with sizes and units (template)
+  CMakeLists.txt  a static library target ``NAME`` (template)
+Files are rendered into a temporary folder first and moved into place only when all succeeded.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import jinja2
+
+from . import __version__
+from .arm import Arm
+
+TEMPLATES = Path(__file__).resolve().parent.parent / "templates"
+
+
+@dataclass(frozen=True)
+class Port:
+    """One input or output of an exported function."""
+    name: str
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Export:
+    """A CasADi function and its documentation, as the header shows it."""
+    function: ca.Function
+    summary: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+
+
+def check_ports(e: Export) -> None:
+    f = e.function
+    names_in, names_out = [p.name for p in e.inputs], [p.name for p in e.outputs]
+    if names_in != f.name_in() or names_out != f.name_out():
+        raise ValueError(f"{f.name()}: documented ports {names_in}->{names_out} != {f.name_in()}->{f.name_out()}")
+
+
+def _casadi_source(exports: list[Export], stem: str, real: str) -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{stem}.c", {"with_header": False, "casadi_real": real})
+        for e in exports:
+            cg.add(e.function)
+        path = Path(tmp) / f"{stem}.c"
+        cg.generate(str(Path(tmp)) + "/")
+        return _silence_unused(path.read_text())
+
+
+_CASADI_BODY = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                          r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$", re.M)
+_RELEASE = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
+
+
+def _silence_unused(src: str) -> str:
+    """CasADi's kernels take (arg, res, iw, w, mem) whether they use them or not; mark them used
+    so the code builds under -Wall -Wextra -Werror."""
+    src = _CASADI_BODY.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", src)
+    return _RELEASE.sub(r"\1\n  (void)mem;", src)
+
+
+def _port_view(f: ca.Function, i: int, port: Port, output: bool) -> dict:
+    sp = f.sparsity_out(i) if output else f.sparsity_in(i)
+    if not sp.is_dense():
+        raise ValueError(f"{f.name()}: port {port.name} is sparse; export expects dense ports")
+    rows, cols = sp.size()
+    return dict(name=port.name, unit=port.unit, doc=port.doc, numel=rows * cols,
+                shape=f"{rows}" if cols == 1 else f"{rows}x{cols} (column-major)")
+
+
+def _work_sizes(src: str, name: str) -> dict[str, int]:
+    """The work sizes the generated C itself reports (SX kernels keep their temporaries in
+    locals, so the C needs less than the CasADi VM's ``sz_w``)."""
+    body = re.search(rf"int {name}_work\(.*?\{{(.*?)return 0;", src, re.S)
+    if body is None:
+        raise ValueError(f"{name}: no work-size function in the generated source")
+    return {k: int(v) for k, v in re.findall(r"\*(sz_\w+) = (\d+);", body.group(1))}
+
+
+def _function_view(e: Export, src: str) -> dict:
+    f = e.function
+    sizes = _work_sizes(src, f.name())
+    return dict(name=f.name(), macro=f.name().upper(), summary=e.summary,
+                inputs=[_port_view(f, i, p, False) for i, p in enumerate(e.inputs)],
+                outputs=[_port_view(f, i, p, True) for i, p in enumerate(e.outputs)],
+                n_instructions=f.n_instructions(), n_locals=f.sz_w(), **sizes)
+
+
+def arm_hash(arm: Arm) -> str:
+    """sha256 of the arm file's bytes (the description the code was generated from)."""
+    return hashlib.sha256(Path(arm.source).read_bytes()).hexdigest()
+
+
+def render(arm: Arm, exports: list[Export], precision: str = "double") -> dict[str, str]:
+    """File name -> contents, nothing written."""
+    for e in exports:
+        check_ports(e)
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    real = "double" if precision == "double" else "float"
+    source = _casadi_source(exports, f"{arm.name}_casadi", real)
+    context = dict(name=arm.name, guard=f"{arm.name.upper()}_H", prefix=arm.name.upper(), real=real,
+                   version=__version__, casadi_version=ca.__version__, arm_file=Path(arm.source).name,
+                   arm_sha256=arm_hash(arm), n_joints=arm.n,
+                   functions=[_function_view(e, source) for e in exports])
+    return {
+        f"{arm.name}_casadi.c": source,
+        f"{arm.name}.h": env.get_template("model.in.h").render(context),
+        f"{arm.name}.c": env.get_template("model.in.c").render(context),
+        "CMakeLists.txt": env.get_template("CMakeLists.in.txt").render(context),
+    }
+
+
+def write(files: dict[str, str], out: Path) -> list[Path]:
+    """Write all files or none: render to a temporary sibling folder, then move into place."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{out.name}.") as tmp:
+        for name, text in files.items():
+            (Path(tmp) / name).write_text(text)
+        out.mkdir(exist_ok=True)
+        written = []
+        for name in files:
+            shutil.move(str(Path(tmp) / name), out / name)   # same filesystem: a rename
+            written.append(out / name)
+    return written

@@ -1,0 +1,155 @@
+"""Arm files: the default loads into immutable values; each malformed case gets one clear message."""
+import copy
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import tomllib
+
+import codegen
+from codegen.arm import ArmFileError, arm_from_dict, load_arm
+
+from arms import default_dict
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
+
+
+def _toml(d: dict) -> str:
+    """Minimal TOML writer for the test dicts (tables, arrays of tables, scalars, lists)."""
+    def val(v):
+        if isinstance(v, str):
+            return f'"{v}"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        return repr(v)
+    lines, tables = [], []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            tables.append((f"[{k}]", v))
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            tables += [(f"[[{k}]]", t) for t in v]
+        else:
+            lines.append(f"{k} = {val(v)}")
+    for head, t in tables:
+        lines.append(head)
+        sub = []
+        for k, v in t.items():
+            if isinstance(v, dict):
+                sub.append((k, v))
+            else:
+                lines.append(f"{k} = {val(v)}")
+        for k, v in sub:
+            lines.append(f"{head.strip('[]')}.{k} = {{ " + ", ".join(f"{a} = {val(b)}" for a, b in v.items()) + " }")
+    return "\n".join(lines) + "\n"
+
+
+def _write(tmp_path, d):
+    path = tmp_path / "arm.toml"
+    path.write_text(_toml(d))
+    return path
+
+
+def test_toml_writer_round_trips():
+    d = default_dict()
+    assert tomllib.loads(_toml(d)) == d
+
+
+def test_default_arm_is_immutable_and_complete():
+    arm = codegen.default_arm()
+    assert arm.n == 3 and arm.name == "puma3" and arm.has_fluid
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        arm.slices = 3
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        arm.links[0].mass = 1.0
+
+
+def test_triangle_inequality_is_a_warning_not_an_error():
+    with pytest.warns(UserWarning, match=r"link\[0\].inertia.*triangle inequality"):
+        codegen.default_arm()
+
+
+def test_zero_mass_is_allowed():
+    assert codegen.default_arm().links[0].mass == 0.0
+
+
+def _mutate(fn):
+    d = default_dict()
+    fn(d)
+    return d
+
+
+BAD = {
+    "missing field": (lambda d: d["link"][1].pop("mass"), r"missing field 'link\[1\]\.mass'"),
+    "wrong type": (lambda d: d["link"][0].update(radius="wide"), r"'link\[0\]\.radius': expected a number"),
+    "negative mass": (lambda d: d["link"][2].update(mass=-1.0), r"'link\[2\]\.mass': expected a number >= 0"),
+    "zero radius": (lambda d: d["link"][1].update(radius=0.0), r"'link\[1\]\.radius': expected a number > 0"),
+    "negative length": (lambda d: d["link"][1].update(length=-0.2), r"'link\[1\]\.length': expected a number > 0"),
+    "asymmetric inertia": (lambda d: d["link"][1].update(inertia=[[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]),
+                           r"'link\[1\]\.inertia': expected a symmetric matrix"),
+    "indefinite inertia": (lambda d: d["link"][1].update(inertia=[0.1, -0.2, 0.3]),
+                           r"'link\[1\]\.inertia': expected a positive semi-definite"),
+    "slices below one": (lambda d: d.update(slices=0), r"'slices': expected an integer >= 1"),
+    "slices not integer": (lambda d: d.update(slices=2.5), r"'slices': expected an integer"),
+    "unknown key": (lambda d: d["link"][0].update(raduis=0.1), r"unknown field 'link\[0\]\.raduis'"),
+    "unknown top-level key": (lambda d: d.update(gravty=[0, 0, -9.81]), r"unknown field 'gravty'"),
+    "wrong joint type": (lambda d: d["link"][0].update(joint="spherical"),
+                         r"'link\[0\]\.joint': expected one of 'revolute', 'prismatic'"),
+    "bad convention": (lambda d: d.update(convention="craig"), r"'convention': expected one of"),
+    "no links": (lambda d: d.update(link=[]), r"'link': expected an array of tables"),
+    "vector size": (lambda d: d["link"][1].update(com=[0, 0]), r"'link\[1\]\.com': expected a list of 3 numbers"),
+    "bad name": (lambda d: d.update(name="PUMA 560"), r"'name': expected a lower-case C identifier"),
+    "negative drive inertia": (lambda d: d["drive"].update(J=-1e-4), r"'drive\.J': expected a number > 0"),
+    "zero axis": (lambda d: d["link"][2].update(axis=[0, 0, 0]), r"'link\[2\]\.axis': expected a non-zero"),
+}
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_malformed_arm_file_is_refused_clearly(case, tmp_path):
+    mutate, pattern = BAD[case]
+    path = _write(tmp_path, _mutate(mutate))
+    with pytest.raises(ArmFileError, match=pattern) as info:
+        load_arm(path)
+    assert str(path) in str(info.value), "the message must name the file"
+
+
+def test_missing_file_and_bad_toml(tmp_path):
+    with pytest.raises(ArmFileError, match="no such arm file"):
+        load_arm(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    with pytest.raises(ArmFileError, match="not valid TOML"):
+        load_arm(bad)
+
+
+def test_cli_refuses_bad_arm_and_writes_nothing(tmp_path):
+    path = _write(tmp_path, _mutate(lambda d: d["link"][2].update(mass=-1.0)))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "codegen", "generate", str(path), "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "link[2].mass" in proc.stderr, proc.stderr
+    assert not out.exists(), "a refused arm file must not leave output behind"
+
+
+def test_cli_generates_for_another_arm(tmp_path):
+    from arms import prismatic_dict
+    path = _write(tmp_path, prismatic_dict())
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "codegen", "generate", str(path), "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "cartesian4.c", "cartesian4.h",
+                                                     "cartesian4_casadi.c"]
+
+
+def test_standard_dh_conversion_of_com():
+    """PUMA link 2: com (-0.3638, 0.006, 0.2275) in standard frame 2 is a2 + RotX(0) com in modified frame 2."""
+    arm = codegen.default_arm()
+    assert np.allclose(arm.links[1].com, (0.4318 - 0.3638, 0.006, 0.2275))
+    # link 3: a3 = 0.0203 and alpha3 = -pi/2 maps (x, y, z) -> (a3 + x, z, -y)
+    assert np.allclose(arm.links[2].com, (-0.0203 + 0.0203, 0.070, 0.0141))
+    assert np.allclose(arm.tool, (0.0203, 0.4318, 0.0))
