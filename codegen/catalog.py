@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from .arm import Arm
 from .dynamics import bias, forward_dynamics, gripper_position, inverse_dynamics, mass_matrix
+from .drives import measure, controller_step, observer_function, pid_function, plant_step, sacd_function
 from .export import Export, Port
 
 Q = Port("q", "rad | m", "joint positions (revolute | prismatic)")
@@ -32,6 +33,54 @@ def model_exports(arm: Arm) -> list[Export]:
     ]
 
 
+X2 = Port("x2", "rad/s", "motor rotor speeds (measured)")
+CURRENT = Port("I", "A", "armature currents (measured)")
+P_STAR = Port("P_star", "N m", "computed load at the rotor, P / i_p")
+P_HAT = Port("P_hat", "N m", "observed residual load at the rotor, -J d_hat")
+REFS = (Port("q_d", "rad | m", "reference joint positions"),
+        Port("qd_d", "rad/s | m/s", "reference joint velocities"),
+        Port("qdd_d", "rad/s^2 | m/s^2", "reference joint accelerations"))
+
+
+def drive_exports(arm: Arm) -> list[Export]:
+    """The per-drive laws, the controller a firmware engineer calls each period, and the plant."""
+    n = arm.n
+    c = arm.controller
+    return [
+        Export(controller_step(arm),
+               f"one control period ({c.control_period:g} s): computed load, observers, PID, SACD",
+               (Port("q", "rad | m", "measured joint (output shaft) positions"), X2, CURRENT, *REFS,
+                Port("state", "-", f"controller state: x2_hat [{n}] rad/s, d_f [{n}] rad/s^2, "
+                                   f"PID integral [{n}] rad s (zero at start)"),
+                Port("mode", "-", "flags (0/1): sacd, observer, extended; (0,0,0) = PID only")),
+               (Port("u", "V", "amplifier input voltages"),
+                Port("state_next", "-", "controller state for the next period (same layout)"),
+                P_STAR, P_HAT)),
+        Export(observer_function(arm), "diagnostic observer (eq. 3, convergent signs), one period",
+               (X2, CURRENT, P_STAR, Port("x2_hat", "rad/s", "observer speed estimate"),
+                Port("d_f", "rad/s^2", "filtered switching term d_hat")),
+               (Port("x2_hat_next", "rad/s", "next speed estimate"),
+                Port("d_f_next", "rad/s^2", "next filtered switching term"), P_HAT)),
+        Export(sacd_function(arm), "SACD voltage, eq. (6), plus back-EMF and rotor-inertia terms if extended",
+               (Port("u_hat", "V", "PID (nominal drive) input"), X2, P_STAR, P_HAT, REFS[2],
+                Port("extended", "-", "1: also cancel back-EMF and rotor inertia, 0: eq. (6) as printed")),
+               (Port("u", "V", "amplifier input voltages"),)),
+        Export(pid_function(arm), f"PID on the {c.pid_angle} angle error",
+               (Port("q", "rad | m", "measured joint positions"), X2, REFS[0], REFS[1],
+                Port("integral", "rad s", "integral of the angle error so far")),
+               (Port("u_hat", "V", "PID voltage"), Port("integral_next", "rad s", "updated integral"))),
+        Export(plant_step(arm), "plant (true arm + drives), one RK4 step with the voltage held",
+               (Port("x", "-", f"plant state: q [{n}] rad | m, qd [{n}] rad/s | m/s, I [{n}] A"),
+                Port("u", "V", "amplifier input voltages"),
+                Port("friction_scale", "-", "multiplies k_v and M_fr (1 before the friction step)"),
+                Port("dt", "s", "step")),
+               (Port("x_next", "-", "plant state after dt"),)),
+        Export(measure(arm), "sensors: plant state -> measurements",
+               (Port("x", "-", "plant state (q, qd, I), as plant_step"),),
+               (Port("q", "rad | m", "joint positions"), X2, CURRENT)),
+    ]
+
+
 def all_exports(arm: Arm) -> list[Export]:
     """Everything generated for an arm."""
-    return model_exports(arm)
+    return model_exports(arm) + drive_exports(arm)

@@ -110,3 +110,143 @@ int puma3_gripper_eval(
   res[0] = p;
   return puma3_gripper(arg, res, iw, w, 0);
 }
+
+int puma3_controller_step_eval(
+    const casadi_real q[3],
+    const casadi_real x2[3],
+    const casadi_real I[3],
+    const casadi_real q_d[3],
+    const casadi_real qd_d[3],
+    const casadi_real qdd_d[3],
+    const casadi_real state[9],
+    const casadi_real mode[3],
+    casadi_real u[3],
+    casadi_real state_next[9],
+    casadi_real P_star[3],
+    casadi_real P_hat[3],
+    casadi_real w[])
+{
+  const casadi_real* arg[8] = {0};
+  casadi_real* res[4] = {0};
+  casadi_int iw[1];
+  arg[0] = q;
+  arg[1] = x2;
+  arg[2] = I;
+  arg[3] = q_d;
+  arg[4] = qd_d;
+  arg[5] = qdd_d;
+  arg[6] = state;
+  arg[7] = mode;
+  res[0] = u;
+  res[1] = state_next;
+  res[2] = P_star;
+  res[3] = P_hat;
+  return puma3_controller_step(arg, res, iw, w, 0);
+}
+
+int puma3_observer_step_eval(
+    const casadi_real x2[3],
+    const casadi_real I[3],
+    const casadi_real P_star[3],
+    const casadi_real x2_hat[3],
+    const casadi_real d_f[3],
+    casadi_real x2_hat_next[3],
+    casadi_real d_f_next[3],
+    casadi_real P_hat[3],
+    casadi_real w[])
+{
+  const casadi_real* arg[5] = {0};
+  casadi_real* res[3] = {0};
+  casadi_int iw[1];
+  arg[0] = x2;
+  arg[1] = I;
+  arg[2] = P_star;
+  arg[3] = x2_hat;
+  arg[4] = d_f;
+  res[0] = x2_hat_next;
+  res[1] = d_f_next;
+  res[2] = P_hat;
+  return puma3_observer_step(arg, res, iw, w, 0);
+}
+
+int puma3_sacd_voltage_eval(
+    const casadi_real u_hat[3],
+    const casadi_real x2[3],
+    const casadi_real P_star[3],
+    const casadi_real P_hat[3],
+    const casadi_real qdd_d[3],
+    const casadi_real extended[1],
+    casadi_real u[3],
+    casadi_real w[])
+{
+  const casadi_real* arg[6] = {0};
+  casadi_real* res[1] = {0};
+  casadi_int iw[1];
+  arg[0] = u_hat;
+  arg[1] = x2;
+  arg[2] = P_star;
+  arg[3] = P_hat;
+  arg[4] = qdd_d;
+  arg[5] = extended;
+  res[0] = u;
+  return puma3_sacd_voltage(arg, res, iw, w, 0);
+}
+
+int puma3_pid_eval(
+    const casadi_real q[3],
+    const casadi_real x2[3],
+    const casadi_real q_d[3],
+    const casadi_real qd_d[3],
+    const casadi_real integral[3],
+    casadi_real u_hat[3],
+    casadi_real integral_next[3],
+    casadi_real w[])
+{
+  const casadi_real* arg[5] = {0};
+  casadi_real* res[2] = {0};
+  casadi_int iw[1];
+  arg[0] = q;
+  arg[1] = x2;
+  arg[2] = q_d;
+  arg[3] = qd_d;
+  arg[4] = integral;
+  res[0] = u_hat;
+  res[1] = integral_next;
+  return puma3_pid(arg, res, iw, w, 0);
+}
+
+int puma3_plant_step_eval(
+    const casadi_real x[9],
+    const casadi_real u[3],
+    const casadi_real friction_scale[1],
+    const casadi_real dt[1],
+    casadi_real x_next[9],
+    casadi_real w[])
+{
+  const casadi_real* arg[4] = {0};
+  casadi_real* res[1] = {0};
+  casadi_int iw[1];
+  arg[0] = x;
+  arg[1] = u;
+  arg[2] = friction_scale;
+  arg[3] = dt;
+  res[0] = x_next;
+  return puma3_plant_step(arg, res, iw, w, 0);
+}
+
+int puma3_measure_eval(
+    const casadi_real x[9],
+    casadi_real q[3],
+    casadi_real x2[3],
+    casadi_real I[3],
+    casadi_real w[])
+{
+  const casadi_real* arg[1] = {0};
+  casadi_real* res[3] = {0};
+  casadi_int iw[1];
+  arg[0] = x;
+  res[0] = q;
+  res[1] = x2;
+  res[2] = I;
+  return puma3_measure(arg, res, iw, w, 0);
+}

@@ -198,6 +198,213 @@ int puma3_gripper_eval(
     casadi_real p[3],
     casadi_real w[]);
 
+/* ---- puma3_controller_step: one control period (0.0001 s): computed load, observers, PID, SACD
+ * inputs:
+ *   arg[0] q       [3] rad | m: measured joint (output shaft) positions
+ *   arg[1] x2      [3] rad/s: motor rotor speeds (measured)
+ *   arg[2] I       [3] A: armature currents (measured)
+ *   arg[3] q_d     [3] rad | m: reference joint positions
+ *   arg[4] qd_d    [3] rad/s | m/s: reference joint velocities
+ *   arg[5] qdd_d   [3] rad/s^2 | m/s^2: reference joint accelerations
+ *   arg[6] state   [9] -: controller state: x2_hat [3] rad/s, d_f [3] rad/s^2, PID integral [3] rad s (zero at start)
+ *   arg[7] mode    [3] -: flags (0/1): sacd, observer, extended; (0,0,0) = PID only
+ * outputs:
+ *   res[0] u       [3] V: amplifier input voltages
+ *   res[1] state_next [9] -: controller state for the next period (same layout)
+ *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
+ *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
+ * cost: 1089 CasADi instructions; 96 double locals on the stack
+ */
+#define PUMA3_CONTROLLER_STEP_SZ_ARG 8
+#define PUMA3_CONTROLLER_STEP_SZ_RES 4
+#define PUMA3_CONTROLLER_STEP_SZ_IW 0
+#define PUMA3_CONTROLLER_STEP_SZ_W 0
+#define PUMA3_CONTROLLER_STEP_Q_SIZE 3
+#define PUMA3_CONTROLLER_STEP_X2_SIZE 3
+#define PUMA3_CONTROLLER_STEP_I_SIZE 3
+#define PUMA3_CONTROLLER_STEP_Q_D_SIZE 3
+#define PUMA3_CONTROLLER_STEP_QD_D_SIZE 3
+#define PUMA3_CONTROLLER_STEP_QDD_D_SIZE 3
+#define PUMA3_CONTROLLER_STEP_STATE_SIZE 9
+#define PUMA3_CONTROLLER_STEP_MODE_SIZE 3
+#define PUMA3_CONTROLLER_STEP_U_SIZE 3
+#define PUMA3_CONTROLLER_STEP_STATE_NEXT_SIZE 9
+#define PUMA3_CONTROLLER_STEP_P_STAR_SIZE 3
+#define PUMA3_CONTROLLER_STEP_P_HAT_SIZE 3
+int puma3_controller_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_controller_step_eval(
+    const casadi_real q[3],
+    const casadi_real x2[3],
+    const casadi_real I[3],
+    const casadi_real q_d[3],
+    const casadi_real qd_d[3],
+    const casadi_real qdd_d[3],
+    const casadi_real state[9],
+    const casadi_real mode[3],
+    casadi_real u[3],
+    casadi_real state_next[9],
+    casadi_real P_star[3],
+    casadi_real P_hat[3],
+    casadi_real w[]);
+
+/* ---- puma3_observer_step: diagnostic observer (eq. 3, convergent signs), one period
+ * inputs:
+ *   arg[0] x2      [3] rad/s: motor rotor speeds (measured)
+ *   arg[1] I       [3] A: armature currents (measured)
+ *   arg[2] P_star  [3] N m: computed load at the rotor, P / i_p
+ *   arg[3] x2_hat  [3] rad/s: observer speed estimate
+ *   arg[4] d_f     [3] rad/s^2: filtered switching term d_hat
+ * outputs:
+ *   res[0] x2_hat_next [3] rad/s: next speed estimate
+ *   res[1] d_f_next [3] rad/s^2: next filtered switching term
+ *   res[2] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
+ * cost: 92 CasADi instructions; 11 double locals on the stack
+ */
+#define PUMA3_OBSERVER_STEP_SZ_ARG 5
+#define PUMA3_OBSERVER_STEP_SZ_RES 3
+#define PUMA3_OBSERVER_STEP_SZ_IW 0
+#define PUMA3_OBSERVER_STEP_SZ_W 0
+#define PUMA3_OBSERVER_STEP_X2_SIZE 3
+#define PUMA3_OBSERVER_STEP_I_SIZE 3
+#define PUMA3_OBSERVER_STEP_P_STAR_SIZE 3
+#define PUMA3_OBSERVER_STEP_X2_HAT_SIZE 3
+#define PUMA3_OBSERVER_STEP_D_F_SIZE 3
+#define PUMA3_OBSERVER_STEP_X2_HAT_NEXT_SIZE 3
+#define PUMA3_OBSERVER_STEP_D_F_NEXT_SIZE 3
+#define PUMA3_OBSERVER_STEP_P_HAT_SIZE 3
+int puma3_observer_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_observer_step_eval(
+    const casadi_real x2[3],
+    const casadi_real I[3],
+    const casadi_real P_star[3],
+    const casadi_real x2_hat[3],
+    const casadi_real d_f[3],
+    casadi_real x2_hat_next[3],
+    casadi_real d_f_next[3],
+    casadi_real P_hat[3],
+    casadi_real w[]);
+
+/* ---- puma3_sacd_voltage: SACD voltage, eq. (6), plus back-EMF and rotor-inertia terms if extended
+ * inputs:
+ *   arg[0] u_hat   [3] V: PID (nominal drive) input
+ *   arg[1] x2      [3] rad/s: motor rotor speeds (measured)
+ *   arg[2] P_star  [3] N m: computed load at the rotor, P / i_p
+ *   arg[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
+ *   arg[4] qdd_d   [3] rad/s^2 | m/s^2: reference joint accelerations
+ *   arg[5] extended [1] -: 1: also cancel back-EMF and rotor inertia, 0: eq. (6) as printed
+ * outputs:
+ *   res[0] u       [3] V: amplifier input voltages
+ * cost: 67 CasADi instructions; 11 double locals on the stack
+ */
+#define PUMA3_SACD_VOLTAGE_SZ_ARG 6
+#define PUMA3_SACD_VOLTAGE_SZ_RES 1
+#define PUMA3_SACD_VOLTAGE_SZ_IW 0
+#define PUMA3_SACD_VOLTAGE_SZ_W 0
+#define PUMA3_SACD_VOLTAGE_U_HAT_SIZE 3
+#define PUMA3_SACD_VOLTAGE_X2_SIZE 3
+#define PUMA3_SACD_VOLTAGE_P_STAR_SIZE 3
+#define PUMA3_SACD_VOLTAGE_P_HAT_SIZE 3
+#define PUMA3_SACD_VOLTAGE_QDD_D_SIZE 3
+#define PUMA3_SACD_VOLTAGE_EXTENDED_SIZE 1
+#define PUMA3_SACD_VOLTAGE_U_SIZE 3
+int puma3_sacd_voltage(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_sacd_voltage_eval(
+    const casadi_real u_hat[3],
+    const casadi_real x2[3],
+    const casadi_real P_star[3],
+    const casadi_real P_hat[3],
+    const casadi_real qdd_d[3],
+    const casadi_real extended[1],
+    casadi_real u[3],
+    casadi_real w[]);
+
+/* ---- puma3_pid: PID on the output angle error
+ * inputs:
+ *   arg[0] q       [3] rad | m: measured joint positions
+ *   arg[1] x2      [3] rad/s: motor rotor speeds (measured)
+ *   arg[2] q_d     [3] rad | m: reference joint positions
+ *   arg[3] qd_d    [3] rad/s | m/s: reference joint velocities
+ *   arg[4] integral [3] rad s: integral of the angle error so far
+ * outputs:
+ *   res[0] u_hat   [3] V: PID voltage
+ *   res[1] integral_next [3] rad s: updated integral
+ * cost: 56 CasADi instructions; 10 double locals on the stack
+ */
+#define PUMA3_PID_SZ_ARG 5
+#define PUMA3_PID_SZ_RES 2
+#define PUMA3_PID_SZ_IW 0
+#define PUMA3_PID_SZ_W 0
+#define PUMA3_PID_Q_SIZE 3
+#define PUMA3_PID_X2_SIZE 3
+#define PUMA3_PID_Q_D_SIZE 3
+#define PUMA3_PID_QD_D_SIZE 3
+#define PUMA3_PID_INTEGRAL_SIZE 3
+#define PUMA3_PID_U_HAT_SIZE 3
+#define PUMA3_PID_INTEGRAL_NEXT_SIZE 3
+int puma3_pid(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_pid_eval(
+    const casadi_real q[3],
+    const casadi_real x2[3],
+    const casadi_real q_d[3],
+    const casadi_real qd_d[3],
+    const casadi_real integral[3],
+    casadi_real u_hat[3],
+    casadi_real integral_next[3],
+    casadi_real w[]);
+
+/* ---- puma3_plant_step: plant (true arm + drives), one RK4 step with the voltage held
+ * inputs:
+ *   arg[0] x       [9] -: plant state: q [3] rad | m, qd [3] rad/s | m/s, I [3] A
+ *   arg[1] u       [3] V: amplifier input voltages
+ *   arg[2] friction_scale [1] -: multiplies k_v and M_fr (1 before the friction step)
+ *   arg[3] dt      [1] s: step
+ * outputs:
+ *   res[0] x_next  [9] -: plant state after dt
+ * cost: 4351 CasADi instructions; 221 double locals on the stack
+ */
+#define PUMA3_PLANT_STEP_SZ_ARG 4
+#define PUMA3_PLANT_STEP_SZ_RES 1
+#define PUMA3_PLANT_STEP_SZ_IW 0
+#define PUMA3_PLANT_STEP_SZ_W 0
+#define PUMA3_PLANT_STEP_X_SIZE 9
+#define PUMA3_PLANT_STEP_U_SIZE 3
+#define PUMA3_PLANT_STEP_FRICTION_SCALE_SIZE 1
+#define PUMA3_PLANT_STEP_DT_SIZE 1
+#define PUMA3_PLANT_STEP_X_NEXT_SIZE 9
+int puma3_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_plant_step_eval(
+    const casadi_real x[9],
+    const casadi_real u[3],
+    const casadi_real friction_scale[1],
+    const casadi_real dt[1],
+    casadi_real x_next[9],
+    casadi_real w[]);
+
+/* ---- puma3_measure: sensors: plant state -> measurements
+ * inputs:
+ *   arg[0] x       [9] -: plant state (q, qd, I), as plant_step
+ * outputs:
+ *   res[0] q       [3] rad | m: joint positions
+ *   res[1] x2      [3] rad/s: motor rotor speeds (measured)
+ *   res[2] I       [3] A: armature currents (measured)
+ * cost: 22 CasADi instructions; 2 double locals on the stack
+ */
+#define PUMA3_MEASURE_SZ_ARG 1
+#define PUMA3_MEASURE_SZ_RES 3
+#define PUMA3_MEASURE_SZ_IW 0
+#define PUMA3_MEASURE_SZ_W 0
+#define PUMA3_MEASURE_X_SIZE 9
+#define PUMA3_MEASURE_Q_SIZE 3
+#define PUMA3_MEASURE_X2_SIZE 3
+#define PUMA3_MEASURE_I_SIZE 3
+int puma3_measure(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int puma3_measure_eval(
+    const casadi_real x[9],
+    casadi_real q[3],
+    casadi_real x2[3],
+    casadi_real I[3],
+    casadi_real w[]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,31 @@
+# C harness: the fixed-step closed loop (plant + controller) of a generated arm model.
+#   cmake -S c_harness -B build -DMODEL_DIR=generated/puma3 -DMODEL_NAME=puma3 && cmake --build build
+#   ./build/uwharness REFERENCE.csv SCENARIO.txt OUT.csv
+cmake_minimum_required(VERSION 3.16)
+project(uwharness C)
+enable_testing()
+
+set(MODEL_NAME "puma3" CACHE STRING "arm name (symbol prefix) of the generated model")
+set(MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../generated/${MODEL_NAME}" CACHE PATH "folder of the generated model")
+get_filename_component(MODEL_DIR "${MODEL_DIR}" ABSOLUTE)
+string(TOUPPER "${MODEL_NAME}" MODEL_UPPER)
+
+add_subdirectory("${MODEL_DIR}" model)
+configure_file(model_config.h.in "${CMAKE_CURRENT_BINARY_DIR}/model_config.h" @ONLY)
+
+add_executable(uwharness harness.c scenario.c)
+target_include_directories(uwharness PRIVATE "${CMAKE_CURRENT_BINARY_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(uwharness PRIVATE ${MODEL_NAME})
+set_target_properties(uwharness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(uwharness PRIVATE -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion)
+endif()
+
+set(T "${CMAKE_CURRENT_SOURCE_DIR}/tests")
+add_test(NAME short_scenario
+         COMMAND uwharness ${T}/short_reference.csv ${T}/short.scenario ${CMAKE_CURRENT_BINARY_DIR}/short_out.csv)
+add_test(NAME missing_reference_is_refused
+         COMMAND uwharness ${T}/does_not_exist.csv ${T}/short.scenario ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
+set_tests_properties(missing_reference_is_refused PROPERTIES WILL_FAIL TRUE)
+add_test(NAME no_arguments_is_refused COMMAND uwharness)
+set_tests_properties(no_arguments_is_refused PROPERTIES WILL_FAIL TRUE)

@@ -1,0 +1,135 @@
+/*
+ * uwharness - fixed-step closed loop of a generated underwater-arm model.
+ *
+ *   uwharness REFERENCE.csv SCENARIO.txt OUT.csv
+ *
+ * Per control period k (t_k = k Ts, one reference row each): sample the plant (measure),
+ * run controller_step, log the row, then advance the plant plant_substeps RK4 steps with the
+ * voltage held; k_v and M_fr are scaled from the first period with t_k >= friction_step_time.
+ * The Python reference (codegen/simulate.py) does the same with the same CasADi functions.
+ * Output is written to OUT.csv.tmp and renamed when the run completes. Exit codes: 0 success,
+ * 1 numerical failure, 2 bad arguments or input files. Nothing is allocated in the loop.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "scenario.h"
+
+#define N MODEL_N
+#define TIME_TOL 1e-9   /* s, reference row k must be at k * control_period */
+#define NCOLS (1 + 6 * N + 4)
+
+static void write_row(FILE *out, const double *v, int n) {
+  int i;
+  for (i = 0; i < n; i++) fprintf(out, i ? ",%.17g" : "%.17g", v[i]);
+  fputc('\n', out);
+}
+
+static void write_header(FILE *out) {
+  static const char *const groups[] = {"q", "x2", "I", "u", "P_star", "P_hat"};
+  int g, i;
+  fputs("t", out);
+  for (g = 0; g < 6; g++)
+    for (i = 0; i < N; i++) fprintf(out, ",%s%d", groups[g], i);
+  fputs(",p_x,p_y,p_z,err_mm\n", out);
+}
+
+static int fail(const char *msg, const char *tmp, FILE *out, reference_t *ref, int code) {
+  fprintf(stderr, "uwharness: error: %s\n", msg);
+  if (out != NULL) fclose(out);
+  if (tmp != NULL) remove(tmp);
+  if (ref != NULL) reference_close(ref);
+  return code;
+}
+
+int main(int argc, char **argv) {
+  static scenario_t sc;
+  static reference_t ref;
+  static double w_ctrl[MODEL_CONTROLLER_SZ_W + 1], w_plant[MODEL_PLANT_SZ_W + 1], w_grip[MODEL_GRIPPER_SZ_W + 1];
+  static double w_meas[MODEL_MEASURE_SZ_W + 1];
+  char err[HARNESS_ERR], tmp[4096];
+  double row[REFERENCE_COLS], log[NCOLS];
+  double x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[3 * N], state_next[3 * N];
+  double p_star[N], p_hat[N], p[3];
+  long k = 0;
+  int rc, s, i;
+  FILE *out;
+
+  if (argc != 4) {
+    fprintf(stderr, "usage: %s REFERENCE.csv SCENARIO.txt OUT.csv\n"
+                    "  model %s, %d joints; see c_harness/README.md for the file formats\n",
+            argv[0], MODEL_NAME_STR, N);
+    return 2;
+  }
+  if (scenario_read(argv[2], &sc, err, sizeof err) != 0) return fail(err, NULL, NULL, NULL, 2);
+  if (strcmp(sc.arm_sha256, MODEL_ARM_SHA256) != 0) {
+    snprintf(err, sizeof err, "%s: arm_sha256 %.12s... is not the arm this model was generated from "
+             "(%.12s...): regenerate the code for that arm file, or use its scenario", argv[2], sc.arm_sha256,
+             MODEL_ARM_SHA256);
+    return fail(err, NULL, NULL, NULL, 2);
+  }
+  if (reference_open(&ref, argv[1], err, sizeof err) != 0) return fail(err, NULL, NULL, NULL, 2);
+  if (strlen(argv[3]) + 5 > sizeof tmp) return fail("output path too long", NULL, NULL, &ref, 2);
+  snprintf(tmp, sizeof tmp, "%s.tmp", argv[3]);
+  out = fopen(tmp, "w");
+  if (out == NULL) {
+    snprintf(err, sizeof err, "%s: cannot write the output", argv[3]);
+    return fail(err, NULL, NULL, &ref, 2);
+  }
+  write_header(out);
+  memcpy(x, sc.x0, sizeof x);
+  memset(state, 0, sizeof state);
+
+  while ((rc = reference_next(&ref, row, err, sizeof err)) == 1) {
+    const double t = row[0], *q_d = row + 1, *qd_d = row + 1 + N, *qdd_d = row + 1 + 2 * N;
+    const double *p_d = row + 1 + 3 * N;
+    double scale, dt = sc.control_period / sc.plant_substeps, e2 = 0.0;
+    if (fabs(t - (double)k * sc.control_period) > TIME_TOL * (1.0 + fabs(t))) {
+      snprintf(err, sizeof err, "%s line %ld: t = %.17g, expected %.17g (row k at k * control_period %g s)",
+               argv[1], ref.line, t, (double)k * sc.control_period, sc.control_period);
+      return fail(err, tmp, out, &ref, 2);
+    }
+    model_measure(x, q, x2, cur, w_meas);
+    model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, sc.mode, u, state_next, p_star, p_hat, w_ctrl);
+    memcpy(state, state_next, sizeof state);
+    model_gripper(q, p, w_grip);
+    for (i = 0; i < 3; i++) e2 = e2 + (p[i] - p_d[i]) * (p[i] - p_d[i]);
+    log[0] = t;
+    for (i = 0; i < N; i++) {
+      log[1 + i] = q[i];
+      log[1 + N + i] = x2[i];
+      log[1 + 2 * N + i] = cur[i];
+      log[1 + 3 * N + i] = u[i];
+      log[1 + 4 * N + i] = p_star[i];
+      log[1 + 5 * N + i] = p_hat[i];
+    }
+    for (i = 0; i < 3; i++) log[1 + 6 * N + i] = p[i];
+    log[NCOLS - 1] = sqrt(e2) * 1e3;
+    write_row(out, log, NCOLS);
+    for (i = 0; i < NCOLS; i++) {
+      if (!isfinite(log[i])) {
+        snprintf(err, sizeof err, "t = %.6f s: logged value %d is not finite (the loop diverged)", t, i);
+        return fail(err, tmp, out, &ref, 1);
+      }
+    }
+    scale = t >= sc.friction_step_time ? sc.friction_step_scale : 1.0;
+    for (s = 0; s < sc.plant_substeps; s++) {
+      model_plant_step(x, u, &scale, &dt, x_next, w_plant);
+      memcpy(x, x_next, sizeof x);
+    }
+    k++;
+  }
+  if (rc < 0) return fail(err, tmp, out, &ref, 2);
+  if (k == 0) {
+    snprintf(err, sizeof err, "%s: no data rows after the header", argv[1]);
+    return fail(err, tmp, out, &ref, 2);
+  }
+  reference_close(&ref);
+  if (fclose(out) != 0 || rename(tmp, argv[3]) != 0) {
+    snprintf(err, sizeof err, "%s: cannot complete the output", argv[3]);
+    remove(tmp);
+    return fail(err, NULL, NULL, NULL, 2);
+  }
+  return 0;
+}

@@ -1,0 +1,39 @@
+/* Harness input files: the scenario (key = value) and the reference table (CSV), strictly parsed.
+ * Every error message names the file, the line and what was expected. */
+#ifndef HARNESS_SCENARIO_H
+#define HARNESS_SCENARIO_H
+
+#include <stdio.h>
+
+#include "model_config.h"
+
+#define HARNESS_MAX_LINE 16384
+#define HARNESS_ERR 512
+#define SCENARIO_FORMAT "uwcodegen-scenario-1"
+#define REFERENCE_COLS (1 + 3 * MODEL_N + 3)   /* t, q_d, qd_d, qdd_d, p_d (x, y, z) */
+
+typedef struct {
+  double control_period;        /* s */
+  int plant_substeps;           /* RK4 steps per control period */
+  double friction_step_time;    /* s */
+  double friction_step_scale;   /* - */
+  double mode[3];               /* sacd, observer, extended flags */
+  double x0[3 * MODEL_N];       /* initial plant state q, qd, I */
+  char arm_sha256[65];          /* of the arm file the run is for */
+} scenario_t;
+
+typedef struct {
+  FILE *file;
+  const char *path;
+  long line;
+  char buf[HARNESS_MAX_LINE];
+} reference_t;
+
+/* 0 on success; on failure -1 with a message in err. */
+int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen);
+int reference_open(reference_t *r, const char *path, char *err, size_t errlen);
+/* 1: a row was read into row[REFERENCE_COLS]; 0: end of file; -1: error (message in err). */
+int reference_next(reference_t *r, double *row, char *err, size_t errlen);
+void reference_close(reference_t *r);
+
+#endif

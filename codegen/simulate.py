@@ -1,0 +1,107 @@
+"""The closed loop in Python: the reference the C harness is checked against.
+
+Per control period k (t_k = k Ts): sample the plant (q, x2 = i_p qd, I), run ``controller_step``,
+log the row, then advance the plant ``plant_substeps`` RK4 steps with the voltage held. The
+friction step multiplies k_v and M_fr from the first period with t_k >= friction_step_time.
+The plant starts at rest on the reference's first point, with the current that holds it there;
+the controller state starts at zero. The same CasADi functions are exported to C, and the C
+harness (c_harness/harness.c) does exactly this, so the two agree step by step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .arm import Arm
+from .drives import controller_step, holding_current, measure, plant_step
+from .dynamics import gripper_position
+from .trajectory import Reference
+
+
+@dataclass(frozen=True)
+class Run:
+    """One controller configuration of the paper's experiment."""
+    name: str
+    mode: tuple[float, float, float]    # (sacd, observer, extended) flags
+    label: str
+
+
+RUNS = (
+    Run("pid", (0.0, 0.0, 0.0), "PID only"),
+    Run("sacd", (1.0, 0.0, 0.0), "SACD (6), P* only"),
+    Run("sacd_observer", (1.0, 1.0, 0.0), "SACD (6) + observers"),
+    Run("extended_observer", (1.0, 1.0, 1.0), "extended SACD + observers"),
+)
+
+
+def log_columns(n: int) -> list[str]:
+    """Columns of a trajectory CSV (C harness and Python reference alike)."""
+    cols = ["t"]
+    for prefix in ("q", "x2", "I", "u", "P_star", "P_hat"):
+        cols += [f"{prefix}{i}" for i in range(n)]
+    return cols + ["p_x", "p_y", "p_z", "err_mm"]
+
+
+class Buffered:
+    """A CasADi function evaluated in place on preallocated numpy arrays (CasADi's buffer API:
+    the same evaluation, a fifth of the call overhead of ``f(*args)``)."""
+
+    def __init__(self, f: ca.Function):
+        self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        self._buf, self._trigger = f.buffer()
+        for i, a in enumerate(self.inputs):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.outputs):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self, *args):
+        for dst, src in zip(self.inputs, args):
+            dst[:] = src
+        self._trigger()
+        return self.outputs
+
+
+@dataclass(frozen=True)
+class LoopFunctions:
+    measure: ca.Function
+    controller: ca.Function
+    plant: ca.Function
+    gripper: ca.Function
+
+    @staticmethod
+    def of(arm: Arm) -> "LoopFunctions":
+        return LoopFunctions(measure(arm), controller_step(arm), plant_step(arm), gripper_position(arm))
+
+
+def initial_plant_state(arm: Arm, ref: Reference) -> np.ndarray:
+    q0 = ref.q[0]
+    return np.concatenate([q0, np.zeros(arm.n), holding_current(arm, q0)])
+
+
+def simulate(arm: Arm, ref: Reference, run: Run, fns: LoopFunctions | None = None) -> np.ndarray:
+    """Closed loop over the whole reference; returns the log, one row per control period."""
+    fns = fns or LoopFunctions.of(arm)
+    sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
+    plant, gripper = Buffered(fns.plant), Buffered(fns.gripper)
+    n, sc = arm.n, arm.scenario
+    ts = arm.controller.control_period
+    dt = ts / sc.plant_substeps
+    x = initial_plant_state(arm, ref)
+    state, mode = np.zeros(3 * n), np.array(run.mode)
+    log = np.empty((len(ref.t), len(log_columns(n))))
+    for k, t in enumerate(ref.t):
+        q, x2, current = (v.copy() for v in sensors(x))
+        u, state, p_star, p_hat = (v.copy() for v in controller(
+            q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode))
+        p = gripper(q)[0]
+        d = p - ref.p[k]
+        err = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * 1e3   # the C harness's order
+        log[k] = np.concatenate([[t], q, x2, current, u, p_star, p_hat, p, [err]])
+        scale = sc.friction_step_scale if t >= sc.friction_step_time else 1.0
+        for _ in range(sc.plant_substeps):
+            x = plant(x, u, scale, dt)[0].copy()
+    return log

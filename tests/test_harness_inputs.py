@@ -1,0 +1,102 @@
+"""The C harness refuses bad input files with a clear message, a non-zero exit, and no output."""
+import subprocess
+
+import numpy as np
+import pytest
+
+import codegen
+from codegen.cli import REPO
+from codegen.harness_io import scenario_text
+from codegen.run import build_harness
+from codegen.simulate import RUNS
+
+SHORT_REF = REPO / "c_harness" / "tests" / "short_reference.csv"
+SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
+
+
+@pytest.fixture(scope="module")
+def harness(tmp_path_factory):
+    build = tmp_path_factory.mktemp("hbuild")
+    return build_harness(REPO / "generated" / "puma3", "puma3", build)
+
+
+def _run(harness, ref, scenario, out):
+    return subprocess.run([str(harness), str(ref), str(scenario), str(out)], capture_output=True, text=True)
+
+
+def test_committed_short_inputs_run(harness, tmp_path):
+    proc = _run(harness, SHORT_REF, SHORT_SCENARIO, tmp_path / "out.csv")
+    assert proc.returncode == 0, proc.stderr
+    assert len((tmp_path / "out.csv").read_text().splitlines()) == len(SHORT_REF.read_text().splitlines())
+
+
+def test_short_scenario_is_current():
+    """The committed ctest scenario belongs to the committed arm (hash, initial state layout)."""
+    arm = codegen.default_arm()
+    text = SHORT_SCENARIO.read_text()
+    assert f"arm_sha256 = {codegen.export.arm_hash(arm)}" in text
+
+
+def _refused(proc, out, *fragments):
+    assert proc.returncode == 2, f"exit {proc.returncode}: {proc.stderr}"
+    for f in fragments:
+        assert f in proc.stderr, f"'{f}' not in: {proc.stderr}"
+    assert not out.exists() and not out.with_name(out.name + ".tmp").exists(), "partial output left behind"
+
+
+def test_missing_reference_file(harness, tmp_path):
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, tmp_path / "nope.csv", SHORT_SCENARIO, out), out, "nope.csv", "cannot open")
+
+
+def test_wrong_column_count(harness, tmp_path):
+    lines = SHORT_REF.read_text().splitlines()
+    lines[5] = lines[5].rsplit(",", 1)[0]
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 6", "expected 13 columns, got 12")
+
+
+def test_nan_in_reference(harness, tmp_path):
+    lines = SHORT_REF.read_text().splitlines()
+    cells = lines[9].split(",")
+    cells[4] = "nan"
+    lines[9] = ",".join(cells)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 10, column 5", "not a finite number")
+
+
+def test_wrong_header(harness, tmp_path):
+    lines = SHORT_REF.read_text().splitlines()
+    lines[0] = "time," + lines[0].split(",", 1)[1]
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 1", "starting 't,'")
+
+
+def test_nan_in_scenario(harness, tmp_path):
+    text = SHORT_SCENARIO.read_text().replace("control_period = 0.0001", "control_period = nan")
+    scen = tmp_path / "s.scenario"
+    scen.write_text(text)
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, SHORT_REF, scen, out), out, "control_period", "finite number")
+
+
+def test_scenario_for_another_arm_is_refused(harness, tmp_path):
+    arm = codegen.default_arm()
+    text = scenario_text(arm, RUNS[0], np.zeros(9)).replace(codegen.export.arm_hash(arm), "0" * 64)
+    scen = tmp_path / "s.scenario"
+    scen.write_text(text)
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, SHORT_REF, scen, out), out, "not the arm this model was generated from")
+
+
+def test_unknown_scenario_key(harness, tmp_path):
+    scen = tmp_path / "s.scenario"
+    scen.write_text(SHORT_SCENARIO.read_text() + "gain = 3\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, SHORT_REF, scen, out), out, "unknown key 'gain'")
