@@ -21,6 +21,7 @@ from .simulate import RUNS, LoopFunctions, Run, initial_plant_state, log_columns
 from .trajectory import reference
 
 HARNESS_SRC = REPO / "c_harness"
+FIGURE_FLOOR_MM = 1e-3   # errors below 1 um are drawn at the floor (start from rest: 0 at t = 0)
 
 
 def progress(msg: str, start: float) -> None:
@@ -76,7 +77,8 @@ def plot_figure1(path: Path, logs: dict[str, np.ndarray], runs: tuple[Run, ...],
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for i, run in enumerate(runs):
         log = logs[run.name]
-        ax.semilogy(log[:, 0], np.maximum(log[:, -1], 1e-6), lw=1.0, label=f"{i + 1}: {run.label}")
+        ax.semilogy(log[:, 0], np.maximum(log[:, -1], FIGURE_FLOOR_MM), lw=1.0, label=f"{i + 1}: {run.label}")
+    ax.set_ylim(bottom=FIGURE_FLOOR_MM)
     ax.axvline(arm.scenario.friction_step_time, color="k", ls="--", lw=0.8)
     ax.text(arm.scenario.friction_step_time, ax.get_ylim()[1], " friction +20 %", va="top", fontsize=8)
     ax.set_xlabel("t, s")
