@@ -19,6 +19,7 @@
 #define N MODEL_N
 #define TIME_TOL 1e-9   /* s, reference row k must be at k * control_period */
 #define NCOLS (1 + 6 * N + 4)
+typedef casadi_real real_t;   /* the model's precision (double or float); file I/O is double */
 
 static void write_row(FILE *out, const double *v, int n) {
   int i;
@@ -46,12 +47,13 @@ static int fail(const char *msg, const char *tmp, FILE *out, reference_t *ref, i
 int main(int argc, char **argv) {
   static scenario_t sc;
   static reference_t ref;
-  static double w_ctrl[MODEL_CONTROLLER_SZ_W + 1], w_plant[MODEL_PLANT_SZ_W + 1], w_grip[MODEL_GRIPPER_SZ_W + 1];
-  static double w_meas[MODEL_MEASURE_SZ_W + 1];
+  static real_t w_ctrl[MODEL_CONTROLLER_SZ_W + 1], w_plant[MODEL_PLANT_SZ_W + 1], w_grip[MODEL_GRIPPER_SZ_W + 1];
+  static real_t w_meas[MODEL_MEASURE_SZ_W + 1];
   char err[HARNESS_ERR], tmp[4096];
   double row[REFERENCE_COLS], log[NCOLS];
-  double x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[3 * N], state_next[3 * N];
-  double p_star[N], p_hat[N], p[3];
+  real_t row_r[REFERENCE_COLS], mode[3];
+  real_t x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[3 * N], state_next[3 * N];
+  real_t p_star[N], p_hat[N], p[3], scale, dt;
   long k = 0;
   int rc, s, i;
   FILE *out;
@@ -78,23 +80,28 @@ int main(int argc, char **argv) {
     return fail(err, NULL, NULL, &ref, 2);
   }
   write_header(out);
-  memcpy(x, sc.x0, sizeof x);
-  memset(state, 0, sizeof state);
+  for (i = 0; i < 3 * N; i++) {
+    x[i] = (real_t)sc.x0[i];
+    state[i] = (real_t)0;
+  }
+  for (i = 0; i < 3; i++) mode[i] = (real_t)sc.mode[i];
+  dt = (real_t)(sc.control_period / sc.plant_substeps);
 
   while ((rc = reference_next(&ref, row, err, sizeof err)) == 1) {
-    const double t = row[0], *q_d = row + 1, *qd_d = row + 1 + N, *qdd_d = row + 1 + 2 * N;
-    const double *p_d = row + 1 + 3 * N;
-    double scale, dt = sc.control_period / sc.plant_substeps, e2 = 0.0;
+    const double t = row[0], *p_d = row + 1 + 3 * N;
+    const real_t *q_d = row_r + 1, *qd_d = row_r + 1 + N, *qdd_d = row_r + 1 + 2 * N;
+    double e2 = 0.0;
     if (fabs(t - (double)k * sc.control_period) > TIME_TOL * (1.0 + fabs(t))) {
       snprintf(err, sizeof err, "%s line %ld: t = %.17g, expected %.17g (row k at k * control_period %g s)",
                argv[1], ref.line, t, (double)k * sc.control_period, sc.control_period);
       return fail(err, tmp, out, &ref, 2);
     }
+    for (i = 0; i < REFERENCE_COLS; i++) row_r[i] = (real_t)row[i];
     model_measure(x, q, x2, cur, w_meas);
-    model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, sc.mode, u, state_next, p_star, p_hat, w_ctrl);
+    model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, u, state_next, p_star, p_hat, w_ctrl);
     memcpy(state, state_next, sizeof state);
     model_gripper(q, p, w_grip);
-    for (i = 0; i < 3; i++) e2 = e2 + (p[i] - p_d[i]) * (p[i] - p_d[i]);
+    for (i = 0; i < 3; i++) e2 = e2 + ((double)p[i] - p_d[i]) * ((double)p[i] - p_d[i]);
     log[0] = t;
     for (i = 0; i < N; i++) {
       log[1 + i] = q[i];
@@ -113,7 +120,7 @@ int main(int argc, char **argv) {
         return fail(err, tmp, out, &ref, 1);
       }
     }
-    scale = t >= sc.friction_step_time ? sc.friction_step_scale : 1.0;
+    scale = (real_t)(t >= sc.friction_step_time ? sc.friction_step_scale : 1.0);
     for (s = 0; s < sc.plant_substeps; s++) {
       model_plant_step(x, u, &scale, &dt, x_next, w_plant);
       memcpy(x, x_next, sizeof x);

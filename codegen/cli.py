@@ -21,15 +21,29 @@ def _load(path: str | None):
         return load_arm(Path(path) if path else DEFAULT_ARM)
 
 
+def default_folder(name: str, precision: str) -> str:
+    return name if precision == "double" else f"{name}_{precision}"
+
+
 def generate(arm_file: str | None, out: str | None, precision: str = "double") -> list[Path]:
     """Generate the C of an arm into ``out`` (default generated/<name>); returns written files."""
     from .catalog import all_exports
     from .export import render, write
     arm = _load(arm_file)
-    target = Path(out) if out else REPO / "generated" / arm.name
+    target = Path(out) if out else REPO / "generated" / default_folder(arm.name, precision)
     if target.exists() and not target.is_dir():
         raise UsageError(f"--out {target}: exists and is not a folder; give a folder path")
     return write(render(arm, all_exports(arm), precision), target)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
 
 
 def _cmd_generate(args) -> int:
@@ -43,18 +57,37 @@ def _cmd_run(args) -> int:
     return main_job(args.arm_file, Path(args.results))
 
 
+def _cmd_report(args) -> int:
+    from .embedded import ToolMissing
+    from .report import embedded_report, print_report
+    try:
+        report = embedded_report(_load(args.arm_file), Path(args.out), args.vectors, not args.no_analysis)
+    except ToolMissing as exc:
+        raise UsageError(str(exc)) from None
+    print_report(report)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     g = sub.add_parser("generate", help="generate C for an arm file (default: the built-in PUMA arm)")
     g.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
-    g.add_argument("--out", help="output folder (default: generated/<arm name>)")
-    g.add_argument("--precision", choices=("double",), default="double", help="C real type")
+    g.add_argument("--out", help="output folder (default: generated/<arm name>[_float])")
+    g.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="C real type; float uses single-precision literals and libm only")
     g.set_defaults(func=_cmd_generate)
     r = sub.add_parser("run", help="generate, build, simulate the paper's scenarios, compare, plot")
     r.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
     r.add_argument("--results", default="results", help="output folder (default: results)")
     r.set_defaults(func=_cmd_run)
+    e = sub.add_parser("report", help="Cortex-M4F size, stack, ops, emulated run and static analysis")
+    e.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    e.add_argument("--out", default="results/embedded.json", help="report file (default: results/embedded.json)")
+    e.add_argument("--vectors", type=_positive_int, default=1000, help="recorded controller calls to compare")
+    e.add_argument("--no-analysis", action="store_true", help="skip cppcheck/MISRA and gcc -fanalyzer")
+    e.set_defaults(func=_cmd_report)
     return p
 
 

@@ -82,8 +82,10 @@ def initial_plant_state(arm: Arm, ref: Reference) -> np.ndarray:
     return np.concatenate([q0, np.zeros(arm.n), holding_current(arm, q0)])
 
 
-def simulate(arm: Arm, ref: Reference, run: Run, fns: LoopFunctions | None = None) -> np.ndarray:
-    """Closed loop over the whole reference; returns the log, one row per control period."""
+def simulate(arm: Arm, ref: Reference, run: Run, fns: LoopFunctions | None = None,
+             recorder=None) -> np.ndarray:
+    """Closed loop over the whole reference; returns the log, one row per control period.
+    ``recorder(k, inputs, outputs)``, if given, sees every controller_step call."""
     fns = fns or LoopFunctions.of(arm)
     sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
     plant, gripper = Buffered(fns.plant), Buffered(fns.gripper)
@@ -95,8 +97,10 @@ def simulate(arm: Arm, ref: Reference, run: Run, fns: LoopFunctions | None = Non
     log = np.empty((len(ref.t), len(log_columns(n))))
     for k, t in enumerate(ref.t):
         q, x2, current = (v.copy() for v in sensors(x))
-        u, state, p_star, p_hat = (v.copy() for v in controller(
-            q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode))
+        inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode)
+        u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
+        if recorder is not None:
+            recorder(k, inputs, (u, state, p_star, p_hat))
         p = gripper(q)[0]
         d = p - ref.p[k]
         err = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * 1e3   # the C harness's order

@@ -34,6 +34,7 @@ extern "C" {
 typedef casadi_real {{ name }}_real;
 
 #define {{ prefix }}_N_JOINTS {{ n_joints }}
+#define {{ prefix }}_REAL_IS_DOUBLE {{ real_is_double }}
 #define {{ prefix }}_ARM_SHA256 "{{ arm_sha256 }}"
 #define {{ prefix }}_GENERATOR_VERSION "{{ version }}"
 {% for f in functions %}

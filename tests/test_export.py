@@ -10,7 +10,7 @@ import pytest
 
 import codegen
 from codegen.catalog import all_exports
-from codegen.cli import REPO
+from codegen.cli import REPO, default_folder
 from codegen.export import render, write
 
 from cbuild import compile_shared
@@ -75,15 +75,16 @@ def test_flat_wrapper_matches(built):
     assert np.abs(np.array(tau[:]) - ref).max() <= C_REL_TOL * max(1.0, np.abs(ref).max())
 
 
-def test_generated_folder_is_up_to_date(tmp_path):
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_generated_folder_is_up_to_date(precision):
     arm = codegen.default_arm()
-    files = render(arm, all_exports(arm))
-    committed = REPO / "generated" / arm.name
+    files = render(arm, all_exports(arm), precision)
+    committed = REPO / "generated" / default_folder(arm.name, precision)
     stale = [name for name, text in files.items()
              if not (committed / name).exists() or (committed / name).read_text() != text]
     extra = sorted(p.name for p in committed.iterdir() if p.name not in files)
     assert not stale and not extra, (f"generated/{arm.name} is stale ({stale}) or has extra files ({extra}): "
-                                     f"run `python -m codegen generate` and commit")
+                                     f"run `python -m codegen generate --precision {precision}` and commit")
 
 
 def test_generation_is_deterministic():
@@ -101,8 +102,19 @@ def test_cmake_builds_generated_library(tmp_path):
     assert (build / "libpuma3.a").exists()
 
 
-def test_generated_code_uses_only_math_h():
-    for path in (REPO / "generated" / "puma3").glob("*.[ch]"):
+@pytest.mark.parametrize("folder", ["puma3", "puma3_float"])
+def test_generated_code_uses_only_math_h(folder):
+    for path in (REPO / "generated" / folder).glob("*.[ch]"):
         includes = [l.strip() for l in path.read_text().splitlines() if l.strip().startswith("#include")]
-        assert set(includes) <= {"#include <math.h>", '#include "puma3.h"'}, f"{path.name}: {includes}"
+        assert set(includes) <= {"#include <math.h>", '#include "puma3.h"', '#include "puma3_casadi.h"'}, \
+            f"{path.name}: {includes}"
         assert "malloc" not in path.read_text(), f"{path.name} mentions malloc"
+
+
+@pytest.mark.parametrize("folder", ["puma3", "puma3_float"])
+def test_no_static_mutable_state(folder):
+    """Reentrancy: every file-scope static object in the generated code is const."""
+    for path in (REPO / "generated" / folder).glob("*.c"):
+        for line in path.read_text().splitlines():
+            if line.startswith("static ") and "(" not in line.split("=")[0]:
+                assert line.startswith("static const "), f"{path.name}: mutable static: {line}"

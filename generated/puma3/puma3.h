@@ -34,6 +34,7 @@ extern "C" {
 typedef casadi_real puma3_real;
 
 #define PUMA3_N_JOINTS 3
+#define PUMA3_REAL_IS_DOUBLE 1
 #define PUMA3_ARM_SHA256 "94273ab9c3fbc5fd5eef78ea8209a0f0429adb99df2798c5ad27b4e88aa9c91a"
 #define PUMA3_GENERATOR_VERSION "0.1.0"
 
