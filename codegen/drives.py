@@ -53,7 +53,7 @@ def observer_step(arm: Arm, x2, current, p_star, x2_hat, d_f, signs: str = "conv
     e = x2 - x2_hat
     sign = 1.0 if signs == "convergent" else -1.0
     switching = sign * c.g_star * ca.sign(e)
-    x2_hat_dot = (-k_v * x2 + k_m * current - coulomb(arm, x2) - p_star) / j + sign * c.k_obs * e + switching
+    x2_hat_dot = (-k_v * x2 + k_m * current - coulomb(arm, x2) - p_star) * (1.0 / j) + sign * c.k_obs * e + switching
     x2_hat_next = x2_hat + c.control_period * x2_hat_dot
     d_f_next = d_f + (1.0 - math.exp(-c.control_period / c.tau_filter)) * (switching - d_f)
     return x2_hat_next, d_f_next, -j * d_f_next
@@ -64,8 +64,9 @@ def sacd_voltage(arm: Arm, u_hat, x2, p_star, p_hat, qdd_d, extended):
     r, k_g, k_m = drive_param(arm, "R"), drive_param(arm, "k_g"), drive_param(arm, "k_m")
     k_v, k_w = drive_param(arm, "k_v"), drive_param(arm, "k_w")
     j, i_p = drive_param(arm, "J"), drive_param(arm, "i_p")
-    printed = r / (k_g * k_m) * (k_v * x2 + p_star + p_hat + coulomb(arm, x2))
-    cancel = k_w / k_g * x2 + r * j * i_p * qdd_d / (k_g * k_m)
+    # constant factors are folded here, so the generated code multiplies and never divides
+    printed = (r / (k_g * k_m)) * (k_v * x2 + p_star + p_hat + coulomb(arm, x2))
+    cancel = (k_w / k_g) * x2 + (r * j * i_p / (k_g * k_m)) * qdd_d
     return u_hat + printed + extended * cancel
 
 
@@ -75,7 +76,7 @@ def pid(arm: Arm, q, x2, q_d, qd_d, integral):
     i_p = drive_param(arm, "i_p")
     gain = i_p if c.pid_angle == "motor" else 1.0
     e = gain * (q_d - q)
-    e_dot = gain * (qd_d - x2 / i_p)
+    e_dot = gain * (qd_d - x2 * (1.0 / i_p))
     integral_next = integral + c.control_period * e
     return c.k_p * e + c.k_i * integral_next + c.k_d * e_dot, integral_next
 
@@ -96,8 +97,8 @@ def controller_step(arm: Arm) -> ca.Function:
     if arm.controller.load_from == "reference":
         load = rnea(arm, q_d, qd_d, qdd_d)
     else:
-        load = rnea(arm, q, x2 / i_p, qdd_d)
-    p_star = load / i_p
+        load = rnea(arm, q, x2 * (1.0 / i_p), qdd_d)
+    p_star = load * (1.0 / i_p)
     x2_hat_n, d_f_n, p_hat = observer_step(arm, x2, current, p_star, x2_hat, d_f)
     u_hat, integral_n = pid(arm, q, x2, q_d, qd_d, integral)
     u_sacd = sacd_voltage(arm, u_hat, x2, p_star, mode[1] * p_hat, qdd_d, mode[2])
@@ -124,7 +125,7 @@ def plant_ode(arm: Arm, x, u, friction_scale):
     m_total = m + ca.diag(p["J"] * p["i_p"] ** 2)
     friction = friction_scale * (p["k_v"] * x2 + p["M_fr"] * ca.tanh(x2 / sc.friction_speed))
     qdd = ca.solve(m_total, p["i_p"] * (p["k_m"] * current - friction) - h)
-    current_dot = (p["k_g"] * u - p["k_w"] * x2 - p["R"] * current) / p["L"]
+    current_dot = (p["k_g"] * u - p["k_w"] * x2 - p["R"] * current) * (1.0 / p["L"])
     return ca.vertcat(qd, qdd, current_dot)
 
 

@@ -214,7 +214,7 @@ int puma3_gripper_eval(
  *   res[1] state_next [9] -: controller state for the next period (same layout)
  *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
  *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 1089 CasADi instructions; 96 float locals on the stack
+ * cost: 1085 CasADi instructions; 95 float locals on the stack
  */
 #define PUMA3_CONTROLLER_STEP_SZ_ARG 8
 #define PUMA3_CONTROLLER_STEP_SZ_RES 4
@@ -259,7 +259,7 @@ int puma3_controller_step_eval(
  *   res[0] x2_hat_next [3] rad/s: next speed estimate
  *   res[1] d_f_next [3] rad/s^2: next filtered switching term
  *   res[2] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 92 CasADi instructions; 11 float locals on the stack
+ * cost: 93 CasADi instructions; 12 float locals on the stack
  */
 #define PUMA3_OBSERVER_STEP_SZ_ARG 5
 #define PUMA3_OBSERVER_STEP_SZ_RES 3
@@ -295,7 +295,7 @@ int puma3_observer_step_eval(
  *   arg[5] extended [1] -: 1: also cancel back-EMF and rotor inertia, 0: eq. (6) as printed
  * outputs:
  *   res[0] u       [3] V: amplifier input voltages
- * cost: 67 CasADi instructions; 11 float locals on the stack
+ * cost: 63 CasADi instructions; 10 float locals on the stack
  */
 #define PUMA3_SACD_VOLTAGE_SZ_ARG 6
 #define PUMA3_SACD_VOLTAGE_SZ_RES 1
@@ -329,7 +329,7 @@ int puma3_sacd_voltage_eval(
  * outputs:
  *   res[0] u_hat   [3] V: PID voltage
  *   res[1] integral_next [3] rad s: updated integral
- * cost: 56 CasADi instructions; 10 float locals on the stack
+ * cost: 55 CasADi instructions; 9 float locals on the stack
  */
 #define PUMA3_PID_SZ_ARG 5
 #define PUMA3_PID_SZ_RES 2
@@ -361,7 +361,7 @@ int puma3_pid_eval(
  *   arg[3] dt      [1] s: step
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 4351 CasADi instructions; 221 float locals on the stack
+ * cost: 4352 CasADi instructions; 221 float locals on the stack
  */
 #define PUMA3_PLANT_STEP_SZ_ARG 4
 #define PUMA3_PLANT_STEP_SZ_RES 1
