@@ -13,7 +13,7 @@ string(TOUPPER "${MODEL_NAME}" MODEL_UPPER)
 add_subdirectory("${MODEL_DIR}" model)
 configure_file(model_config.h.in "${CMAKE_CURRENT_BINARY_DIR}/model_config.h" @ONLY)
 
-add_executable(uwharness harness.c scenario.c)
+add_executable(uwharness harness.c scenario.c faults.c)
 target_include_directories(uwharness PRIVATE "${CMAKE_CURRENT_BINARY_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(uwharness PRIVATE ${MODEL_NAME})
 set_target_properties(uwharness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)

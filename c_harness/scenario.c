@@ -1,6 +1,7 @@
 #include "scenario.h"
 
 #include <errno.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,15 +58,55 @@ static int read_line(FILE *f, char *buf, size_t n, long *line, const char *path,
   return 1;
 }
 
+typedef struct {
+  const char *name;
+  int required;
+  int count;        /* numbers expected; 0: a text value */
+  double *dest;
+  double lo, hi;    /* bounds, inclusive */
+} scenario_key_t;
+
+static int check_bounds(const scenario_key_t *k, const double *v) {
+  int i;
+  for (i = 0; i < k->count; i++)
+    if (v[i] < k->lo || v[i] > k->hi) return -1;
+  return 0;
+}
+
 int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
-  static const char *const keys[] = {"format", "arm_sha256", "control_period", "plant_substeps",
-                                     "friction_step_time", "friction_step_scale", "mode", "initial_state"};
+  double substeps = 0.0;
+  scenario_key_t keys[] = {
+      {"format", 1, 0, NULL, 0, 0},
+      {"arm_sha256", 1, 0, NULL, 0, 0},
+      {"control_period", 1, 1, &s->control_period, 1e-9, 1.0},
+      {"plant_substeps", 1, 1, &substeps, 1, 1000},
+      {"friction_step_time", 1, 1, &s->friction_step_time, 0, 1e9},
+      {"friction_step_scale", 1, 1, &s->friction_step_scale, 0, 1e3},
+      {"mode", 1, 3, s->mode, 0, 1},
+      {"initial_state", 1, 3 * MODEL_N, s->x0, -1e9, 1e9},
+      {"seed", 0, 1, &s->seed, 1, 9007199254740992.0},
+      {"noise_x2", 0, 1, &s->noise_x2, 0, 1e6},
+      {"noise_current", 0, 1, &s->noise_current, 0, 1e6},
+      {"encoder_counts", 0, 1, &s->encoder_counts, 0, 1e12},
+      {"payload_mass", 0, 1, &s->payload_mass, 0, 1e6},
+      {"payload_time", 0, 1, &s->payload_time, 0, 1e9},
+      {"friction_step2_time", 0, 1, &s->friction_step2_time, 0, 1e9},
+      {"friction_step2_scale", 0, 1, &s->friction_step2_scale, 0, 1e3},
+      {"voltage_limit", 0, 1, &s->voltage_limit, 0, 1e9},
+      {"stuck_start", 0, 1, &s->stuck_start, 0, 1e9},
+      {"stuck_periods", 0, 1, &s->stuck_periods, 0, 1e12},
+      {"jitter", 0, 1, &s->jitter, 0, 1},
+  };
   enum { NKEYS = sizeof keys / sizeof keys[0] };
   int seen[NKEYS] = {0};
   char buf[HARNESS_MAX_LINE];
   long line = 0;
   int rc, k;
-  FILE *f = fopen(path, "r");
+  FILE *f;
+  memset(s, 0, sizeof *s);
+  s->seed = 1.0;
+  s->friction_step2_scale = 1.0;
+  f = fopen(path, "r");
   if (f == NULL) {
     snprintf(err, errlen, "%s: cannot open the scenario file (%s)", path, strerror(errno));
     return -1;
@@ -73,67 +114,61 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   while ((rc = read_line(f, buf, sizeof buf, &line, path, err, errlen)) == 1) {
     char *text = trim(buf), *eq, *key, *value;
     double v[3 * MODEL_N];
-    int want = 1;
     if (*text == '\0' || *text == '#') continue;
     eq = strchr(text, '=');
     if (eq == NULL) {
       snprintf(err, errlen, "%s line %ld: expected 'key = value', got '%s'", path, line, text);
-      fclose(f);
-      return -1;
+      break;
     }
     *eq = '\0';
     key = trim(text);
     value = trim(eq + 1);
-    for (k = 0; k < NKEYS && strcmp(key, keys[k]) != 0; k++) {}
+    for (k = 0; k < NKEYS && strcmp(key, keys[k].name) != 0; k++) {}
     if (k == NKEYS) {
       snprintf(err, errlen, "%s line %ld: unknown key '%s'", path, line, key);
-      fclose(f);
-      return -1;
+      break;
+    }
+    if (seen[k]) {
+      snprintf(err, errlen, "%s line %ld: key '%s' given twice", path, line, key);
+      break;
     }
     seen[k] = 1;
-    if (k == 0) {
-      if (strcmp(value, SCENARIO_FORMAT) != 0) {
-        snprintf(err, errlen, "%s line %ld: format '%s', this harness reads '%s'", path, line, value, SCENARIO_FORMAT);
-        fclose(f);
-        return -1;
-      }
-      continue;
+    if (k == 0 && strcmp(value, SCENARIO_FORMAT) != 0) {
+      snprintf(err, errlen, "%s line %ld: format '%s', this harness reads '%s'", path, line, value, SCENARIO_FORMAT);
+      break;
     }
     if (k == 1) {
-      if (strlen(value) != 64) {
-        snprintf(err, errlen, "%s line %ld: arm_sha256 must be 64 hex digits", path, line);
-        fclose(f);
-        return -1;
+      if (strlen(value) != 64 || strspn(value, "0123456789abcdef") != 64) {
+        snprintf(err, errlen, "%s line %ld: arm_sha256 must be 64 lower-case hex digits", path, line);
+        break;
       }
       memcpy(s->arm_sha256, value, 65);
-      continue;
     }
-    if (k == 6) want = 3;
-    if (k == 7) want = 3 * MODEL_N;
-    if (count_fields(value, ' ') != want || parse_numbers(value, ' ', v, want) != 0) {
-      snprintf(err, errlen, "%s line %ld: '%s' expects %d finite number(s), got '%s'", path, line, key, want, value);
-      fclose(f);
-      return -1;
+    if (keys[k].count == 0) continue;
+    if (count_fields(value, ' ') != keys[k].count || parse_numbers(value, ' ', v, keys[k].count) != 0) {
+      snprintf(err, errlen, "%s line %ld: '%s' expects %d finite number(s), got '%s'", path, line, key,
+               keys[k].count, value);
+      break;
     }
-    switch (k) {
-      case 2: s->control_period = v[0]; break;
-      case 3: s->plant_substeps = (int)v[0]; break;
-      case 4: s->friction_step_time = v[0]; break;
-      case 5: s->friction_step_scale = v[0]; break;
-      case 6: memcpy(s->mode, v, sizeof s->mode); break;
-      default: memcpy(s->x0, v, sizeof s->x0); break;
+    if (check_bounds(&keys[k], v) != 0) {
+      snprintf(err, errlen, "%s line %ld: '%s' = %s is outside [%g, %g]", path, line, key, value, keys[k].lo,
+               keys[k].hi);
+      break;
     }
+    memcpy(keys[k].dest, v, (size_t)keys[k].count * sizeof v[0]);
   }
   fclose(f);
-  if (rc < 0) return -1;
+  if (rc != 0) return -1;   /* 1: left the loop on an error; -1: a line too long */
   for (k = 0; k < NKEYS; k++) {
-    if (!seen[k]) {
-      snprintf(err, errlen, "%s: missing key '%s'", path, keys[k]);
+    if (keys[k].required && !seen[k]) {
+      snprintf(err, errlen, "%s: missing key '%s'", path, keys[k].name);
       return -1;
     }
   }
-  if (!(s->control_period > 0.0) || s->plant_substeps < 1) {
-    snprintf(err, errlen, "%s: control_period must be > 0 and plant_substeps >= 1", path);
+  s->plant_substeps = (int)substeps;
+  if (substeps != (double)s->plant_substeps || s->encoder_counts != floor(s->encoder_counts) ||
+      s->stuck_periods != floor(s->stuck_periods)) {
+    snprintf(err, errlen, "%s: plant_substeps, encoder_counts and stuck_periods must be integers", path);
     return -1;
   }
   return 0;
@@ -153,9 +188,9 @@ int reference_open(reference_t *r, const char *path, char *err, size_t errlen) {
   if (rc == 0) snprintf(err, errlen, "%s: empty file, expected a header line 't,q_d0,...'", path);
   if (rc <= 0) { reference_close(r); return -1; }
   for (p = r->buf; *p != '\0'; p++) cols += (*p == ',');
-  if (strncmp(r->buf, "t,", 2) != 0 || cols != REFERENCE_COLS) {
-    snprintf(err, errlen, "%s line 1: expected a header of %d columns starting 't,' (t, q_d, qd_d, qdd_d, "
-             "p_x, p_y, p_z for %d joints), got %d", path, REFERENCE_COLS, MODEL_N, cols);
+  if (strcmp(trim(r->buf), MODEL_REFERENCE_HEADER) != 0) {
+    snprintf(err, errlen, "%s line 1: expected the header '%.200s' (%d columns, units in brackets), got '%.200s' "
+             "(%d columns)", path, MODEL_REFERENCE_HEADER, REFERENCE_COLS, r->buf, cols);
     reference_close(r);
     return -1;
   }

@@ -20,6 +20,19 @@ typedef struct {
   double mode[3];               /* sacd, observer, extended flags */
   double x0[3 * MODEL_N];       /* initial plant state q, qd, I */
   char arm_sha256[65];          /* of the arm file the run is for */
+  /* faults (optional keys; defaults: none), see codegen/faults.py */
+  double seed;                  /* PRNG seed */
+  double noise_x2;              /* rad/s, sigma of motor-speed noise */
+  double noise_current;         /* A, sigma of current noise */
+  double encoder_counts;        /* counts per output revolution, 0: ideal */
+  double payload_mass;          /* kg at the gripper from payload_time */
+  double payload_time;          /* s */
+  double friction_step2_time;   /* s, 0: none */
+  double friction_step2_scale;  /* - */
+  double voltage_limit;         /* V, 0: none */
+  double stuck_start;           /* s */
+  double stuck_periods;         /* control periods, 0: never */
+  double jitter;                /* command delay, fraction of a period (uniform 0..jitter) */
 } scenario_t;
 
 typedef struct {

@@ -69,6 +69,19 @@ def _cmd_report(args) -> int:
     return 0
 
 
+def _cmd_faults(args) -> int:
+    from .fault_runs import run_faults
+    from .faults import FAULT_CASES
+    names = [c.name for c in FAULT_CASES]
+    if args.only and args.only not in names:
+        raise UsageError(f"--only {args.only}: unknown fault case; choose one of {', '.join(names)}")
+    cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
+    summary = run_faults(_load(args.arm_file), Path(args.results), cases)
+    bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
+    print(f"wrote {args.results}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
+    return 1 if bad else 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -82,6 +95,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
     r.add_argument("--results", default="results", help="output folder (default: results)")
     r.set_defaults(func=_cmd_run)
+    f = sub.add_parser("faults", help="closed loop under sensor, payload, friction, saturation, delay faults")
+    f.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    f.add_argument("--results", default="results", help="output folder (default: results)")
+    f.add_argument("--only", help="run one fault case by name")
+    f.set_defaults(func=_cmd_faults)
     e = sub.add_parser("report", help="Cortex-M4F size, stack, ops, emulated run and static analysis")
     e.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
     e.add_argument("--out", default="results/embedded.json", help="report file (default: results/embedded.json)")

@@ -27,7 +27,7 @@ import numpy as np
 
 from .arm import Arm, scaled_fluid
 from .dynamics import mass_and_bias
-from .rnea import rnea
+from .rnea import forward_kinematics, rnea
 
 STATE_FIELDS = ("x2_hat", "d_f", "integral")   # controller state per joint, in this order
 MODE_FIELDS = ("sacd", "observer", "extended")  # controller mode flags (0 or 1)
@@ -81,9 +81,16 @@ def pid(arm: Arm, q, x2, q_d, qd_d, integral):
     return c.k_p * e + c.k_i * integral_next + c.k_d * e_dot, integral_next
 
 
-def clamp(arm: Arm, u):
-    lim = arm.controller.voltage_limit
-    return u if math.isinf(lim) else ca.fmin(ca.fmax(u, -lim), lim)
+def saturate(u, u_limit):
+    """|u| <= u_limit (V) where u_limit > 0; no limit where u_limit <= 0."""
+    return ca.if_else(u_limit > 0, ca.fmin(ca.fmax(u, -u_limit), u_limit), u)
+
+
+def anti_windup(integral, integral_next, error, u, u_limit):
+    """Conditional integration: freeze the integral while the voltage saturates in the direction
+    the error pushes it."""
+    winding = ca.logic_and(ca.logic_and(u_limit > 0, ca.fabs(u) > u_limit), error * u > 0)
+    return ca.if_else(winding, integral, integral_next)
 
 
 def controller_step(arm: Arm) -> ca.Function:
@@ -91,7 +98,7 @@ def controller_step(arm: Arm) -> ca.Function:
     n = arm.n
     q, x2, current = ca.SX.sym("q", n), ca.SX.sym("x2", n), ca.SX.sym("I", n)
     q_d, qd_d, qdd_d = ca.SX.sym("q_d", n), ca.SX.sym("qd_d", n), ca.SX.sym("qdd_d", n)
-    state, mode = ca.SX.sym("state", 3 * n), ca.SX.sym("mode", 3)
+    state, mode, u_limit = ca.SX.sym("state", 3 * n), ca.SX.sym("mode", 3), ca.SX.sym("u_limit")
     x2_hat, d_f, integral = state[:n], state[n:2 * n], state[2 * n:]
     i_p = drive_param(arm, "i_p")
     if arm.controller.load_from == "reference":
@@ -102,15 +109,26 @@ def controller_step(arm: Arm) -> ca.Function:
     x2_hat_n, d_f_n, p_hat = observer_step(arm, x2, current, p_star, x2_hat, d_f)
     u_hat, integral_n = pid(arm, q, x2, q_d, qd_d, integral)
     u_sacd = sacd_voltage(arm, u_hat, x2, p_star, mode[1] * p_hat, qdd_d, mode[2])
-    u = clamp(arm, ca.if_else(mode[0] > 0.5, u_sacd, u_hat))
+    u_free = ca.if_else(mode[0] > 0.5, u_sacd, u_hat)
+    integral_n = anti_windup(integral, integral_n, q_d - q, u_free, u_limit)
+    u = saturate(u_free, u_limit)
     return ca.Function(f"{arm.name}_controller_step",
-                       [q, x2, current, q_d, qd_d, qdd_d, state, mode],
+                       [q, x2, current, q_d, qd_d, qdd_d, state, mode, u_limit],
                        [u, ca.vertcat(x2_hat_n, d_f_n, integral_n), p_star, p_hat],
-                       ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "state", "mode"],
+                       ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit"],
                        ["u", "state_next", "P_star", "P_hat"], {"cse": True})
 
 
-def plant_ode(arm: Arm, x, u, friction_scale):
+def payload_terms(arm: Arm, q, qd, mass):
+    """A point mass (kg) held at the gripper point: its joint-space mass matrix m J^T J and
+    bias m J^T (J' qd - g) (J the gripper Jacobian, base frame)."""
+    p = forward_kinematics(arm, q)
+    jac = ca.jacobian(p, q)
+    jdot_qd = ca.jtimes(ca.mtimes(jac, qd), q, qd)
+    return mass * ca.mtimes(jac.T, jac), mass * ca.mtimes(jac.T, jdot_qd - ca.DM(arm.gravity))
+
+
+def plant_ode(arm: Arm, x, u, friction_scale, payload=0.0):
     """Coupled arm + drives (SPEC 3), state x = (q, qd, I); the plant's own ("true") arm.
 
     ``(J i_p^2 + M(q)) qdd = i_p k_m I - k_v i_p^2 qd - i_p M_c(i_p qd) - h(q, qd)``,
@@ -122,6 +140,8 @@ def plant_ode(arm: Arm, x, u, friction_scale):
     p = {k: drive_param(arm, k) for k in ("J", "R", "L", "k_g", "i_p", "k_w", "k_m", "k_v", "M_fr")}
     x2 = p["i_p"] * qd
     m, h = mass_and_bias(true_arm, q, qd)
+    m_payload, h_payload = payload_terms(true_arm, q, qd, payload)
+    m, h = m + m_payload, h + h_payload
     m_total = m + ca.diag(p["J"] * p["i_p"] ** 2)
     friction = friction_scale * (p["k_v"] * x2 + p["M_fr"] * ca.tanh(x2 / sc.friction_speed))
     qdd = ca.solve(m_total, p["i_p"] * (p["k_m"] * current - friction) - h)
@@ -130,19 +150,19 @@ def plant_ode(arm: Arm, x, u, friction_scale):
 
 
 def plant_step(arm: Arm) -> ca.Function:
-    """One classical RK4 step of the plant with the voltage held: (x, u, friction_scale, dt) -> x+."""
+    """One classical RK4 step of the plant, voltage held: (x, u, friction_scale, dt, payload) -> x+."""
     n = arm.n
     x, u = ca.SX.sym("x", 3 * n), ca.SX.sym("u", n)
-    scale, dt = ca.SX.sym("friction_scale"), ca.SX.sym("dt")
-    xs, us, ss = ca.SX.sym("xs", 3 * n), ca.SX.sym("us", n), ca.SX.sym("ss")
-    ode = ca.Function("ode", [xs, us, ss], [plant_ode(arm, xs, us, ss)])
-    k1 = ode(x, u, scale)
-    k2 = ode(x + dt / 2 * k1, u, scale)
-    k3 = ode(x + dt / 2 * k2, u, scale)
-    k4 = ode(x + dt * k3, u, scale)
+    scale, dt, payload = ca.SX.sym("friction_scale"), ca.SX.sym("dt"), ca.SX.sym("payload")
+    xs, us, ss, ps = ca.SX.sym("xs", 3 * n), ca.SX.sym("us", n), ca.SX.sym("ss"), ca.SX.sym("ps")
+    ode = ca.Function("ode", [xs, us, ss, ps], [plant_ode(arm, xs, us, ss, ps)])
+    k1 = ode(x, u, scale, payload)
+    k2 = ode(x + dt / 2 * k1, u, scale, payload)
+    k3 = ode(x + dt / 2 * k2, u, scale, payload)
+    k4 = ode(x + dt * k3, u, scale, payload)
     x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function(f"{arm.name}_plant_step", [x, u, scale, dt], [x_next],
-                       ["x", "u", "friction_scale", "dt"], ["x_next"], {"cse": True})
+    return ca.Function(f"{arm.name}_plant_step", [x, u, scale, dt, payload], [x_next],
+                       ["x", "u", "friction_scale", "dt", "payload"], ["x_next"], {"cse": True})
 
 
 def measure(arm: Arm) -> ca.Function:

@@ -22,6 +22,7 @@ import jinja2
 
 from . import __version__
 from .arm import Arm
+from .trajectory import reference_columns
 
 TEMPLATES = Path(__file__).resolve().parent.parent / "templates"
 
@@ -158,6 +159,7 @@ def render(arm: Arm, exports: list[Export], precision: str = "double", raw: bool
                    real_is_double=int(real == "double"),
                    version=__version__, casadi_version=ca.__version__, arm_file=Path(arm.source).name,
                    arm_sha256=arm_hash(arm), n_joints=arm.n,
+                   reference_header=",".join(reference_columns(arm)),
                    functions=[_function_view(e, source) for e in exports])
     return {
         f"{arm.name}_casadi.c": source,

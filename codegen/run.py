@@ -110,7 +110,7 @@ def main_job(arm_file: str | None, results: Path, runs: tuple[Run, ...] = RUNS) 
     progress("inverse kinematics of the reference path", start)
     ref = reference(arm)
     ref_csv = results / "reference.csv"
-    write_reference(ref_csv, ref)
+    write_reference(ref_csv, arm, ref)
     x0 = initial_plant_state(arm, ref)
     for run in runs:
         write_scenario(results / f"{run.name}.scenario", arm, run, x0)

@@ -18,6 +18,7 @@ import numpy as np
 from .arm import Arm
 from .drives import controller_step, holding_current, measure, plant_step
 from .dynamics import gripper_position
+from .faults import NONE, Faults, Rng, quantize
 from .trajectory import Reference
 
 
@@ -82,30 +83,59 @@ def initial_plant_state(arm: Arm, ref: Reference) -> np.ndarray:
     return np.concatenate([q0, np.zeros(arm.n), holding_current(arm, q0)])
 
 
+def voltage_limit(arm: Arm, faults: Faults) -> float:
+    """The amplifier limit in force (V): the scenario's, else the arm file's; 0 means none."""
+    if faults.voltage_limit > 0:
+        return faults.voltage_limit
+    return 0.0 if math.isinf(arm.controller.voltage_limit) else arm.controller.voltage_limit
+
+
 def simulate(arm: Arm, ref: Reference, run: Run, fns: LoopFunctions | None = None,
-             recorder=None) -> np.ndarray:
+             recorder=None, faults: Faults = NONE) -> np.ndarray:
     """Closed loop over the whole reference; returns the log, one row per control period.
     ``recorder(k, inputs, outputs)``, if given, sees every controller_step call."""
     fns = fns or LoopFunctions.of(arm)
     sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
     plant, gripper = Buffered(fns.plant), Buffered(fns.gripper)
-    n, sc = arm.n, arm.scenario
+    n, sc, f = arm.n, arm.scenario, faults
     ts = arm.controller.control_period
     dt = ts / sc.plant_substeps
+    rng = Rng(f.seed)
+    u_limit = voltage_limit(arm, f)
     x = initial_plant_state(arm, ref)
     state, mode = np.zeros(3 * n), np.array(run.mode)
+    u_prev = held = None
     log = np.empty((len(ref.t), len(log_columns(n))))
     for k, t in enumerate(ref.t):
-        q, x2, current = (v.copy() for v in sensors(x))
-        inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode)
+        q_true, x2_true, i_true = (v.copy() for v in sensors(x))
+        q, x2, current = q_true.copy(), x2_true.copy(), i_true.copy()
+        if f.encoder_counts > 0:
+            q = np.array([quantize(v, f.encoder_counts) for v in q])
+        if f.noise_x2 > 0:
+            x2 = x2 + np.array([f.noise_x2 * rng.normal() for _ in range(n)])
+        if f.noise_current > 0:
+            current = current + np.array([f.noise_current * rng.normal() for _ in range(n)])
+        if f.stuck_periods > 0 and held is not None and f.stuck_start <= t < f.stuck_start + f.stuck_periods * ts:
+            q, x2, current = held
+        held = (q, x2, current)
+        inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit)
         u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
         if recorder is not None:
             recorder(k, inputs, (u, state, p_star, p_hat))
-        p = gripper(q)[0]
+        p = gripper(q_true)[0]
         d = p - ref.p[k]
         err = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * 1e3   # the C harness's order
-        log[k] = np.concatenate([[t], q, x2, current, u, p_star, p_hat, p, [err]])
+        log[k] = np.concatenate([[t], q_true, x2_true, i_true, u, p_star, p_hat, p, [err]])
         scale = sc.friction_step_scale if t >= sc.friction_step_time else 1.0
+        if f.friction_step2_time > 0 and t >= f.friction_step2_time:
+            scale = scale * f.friction_step2_scale
+        payload = f.payload_mass if f.payload_mass > 0 and t >= f.payload_time else 0.0
+        step_dt = dt
+        if f.jitter > 0:
+            late = f.jitter * rng.uniform() * ts
+            x = plant(x, u if u_prev is None else u_prev, scale, late, payload)[0].copy()
+            step_dt = (ts - late) / sc.plant_substeps
         for _ in range(sc.plant_substeps):
-            x = plant(x, u, scale, dt)[0].copy()
+            x = plant(x, u, scale, step_dt, payload)[0].copy()
+        u_prev = u
     return log

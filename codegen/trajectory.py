@@ -37,13 +37,17 @@ class Reference:
     qdd: np.ndarray     # (K, n)
     p: np.ndarray       # (K, 3) m, gripper reference in the base frame
 
-    def columns(self) -> list[str]:
-        n = self.q.shape[1]
-        return (["t"] + [f"q_d{i}" for i in range(n)] + [f"qd_d{i}" for i in range(n)]
-                + [f"qdd_d{i}" for i in range(n)] + ["p_x", "p_y", "p_z"])
-
     def matrix(self) -> np.ndarray:
         return np.column_stack([self.t, self.q, self.qd, self.qdd, self.p])
+
+
+def reference_columns(arm: Arm) -> list[str]:
+    """Column names, with units, of the reference table the harness reads (its header line)."""
+    units = [("rad", "rad/s", "rad/s^2") if l.joint == "revolute" else ("m", "m/s", "m/s^2") for l in arm.links]
+    cols = ["t[s]"]
+    for k, name in enumerate(("q_d", "qd_d", "qdd_d")):
+        cols += [f"{name}{i}[{u[k]}]" for i, u in enumerate(units)]
+    return cols + ["p_x[m]", "p_y[m]", "p_z[m]"]
 
 
 def path_speed(t, total, speed, ramp):

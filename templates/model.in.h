@@ -37,6 +37,8 @@ typedef casadi_real {{ name }}_real;
 #define {{ prefix }}_REAL_IS_DOUBLE {{ real_is_double }}
 #define {{ prefix }}_ARM_SHA256 "{{ arm_sha256 }}"
 #define {{ prefix }}_GENERATOR_VERSION "{{ version }}"
+/* header line of the reference table the closed-loop harness reads (units in brackets) */
+#define {{ prefix }}_REFERENCE_HEADER "{{ reference_header }}"
 {% for f in functions %}
 
 /* ---- {{ f.name }}: {{ f.summary }}

@@ -84,7 +84,7 @@ def test_host_float_closed_loop_keeps_paper_ordering(tmp_path):
     require_tools("cmake")
     arm = codegen.default_arm()
     ref = reference(arm)
-    write_reference(tmp_path / "ref.csv", ref)
+    write_reference(tmp_path / "ref.csv", arm, ref)
     x0 = initial_plant_state(arm, ref)
     exes = {p: build_harness(REPO / "generated" / f, "puma3", tmp_path / f"b_{p}")
             for p, f in (("double", "puma3"), ("float", "puma3_float"))}

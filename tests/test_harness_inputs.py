@@ -69,13 +69,52 @@ def test_nan_in_reference(harness, tmp_path):
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 10, column 5", "not a finite number")
 
 
-def test_wrong_header(harness, tmp_path):
+@pytest.mark.parametrize("header", ["t[ms]", "time[s]"])
+def test_wrong_header_or_units(harness, tmp_path, header):
     lines = SHORT_REF.read_text().splitlines()
-    lines[0] = "time," + lines[0].split(",", 1)[1]
+    lines[0] = header + "," + lines[0].split(",", 1)[1]
     ref = tmp_path / "ref.csv"
     ref.write_text("\n".join(lines) + "\n")
     out = tmp_path / "out.csv"
-    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 1", "starting 't,'")
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 1", "expected the header 't[s],q_d0[rad]")
+
+
+def test_truncated_reference(harness, tmp_path):
+    text = SHORT_REF.read_text()
+    ref = tmp_path / "ref.csv"
+    ref.write_text(text[: len(text) // 2])          # cut in the middle of a row
+    out = tmp_path / "out.csv"
+    proc = _run(harness, ref, SHORT_SCENARIO, out)
+    _refused(proc, out, "ref.csv line")
+
+
+def test_inf_in_reference(harness, tmp_path):
+    lines = SHORT_REF.read_text().splitlines()
+    cells = lines[3].split(",")
+    cells[7] = "inf"
+    lines[3] = ",".join(cells)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 4, column 8", "not a finite number")
+
+
+def test_time_column_off_the_control_period(harness, tmp_path):
+    lines = SHORT_REF.read_text().splitlines()
+    cells = lines[20].split(",")
+    cells[0] = "0.5"
+    lines[20] = ",".join(cells)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 21", "expected 0.0019")
+
+
+def test_fault_key_out_of_range(harness, tmp_path):
+    scen = tmp_path / "s.scenario"
+    scen.write_text(SHORT_SCENARIO.read_text() + "jitter = 2\n")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, SHORT_REF, scen, out), out, "'jitter' = 2 is outside [0, 1]")
 
 
 def test_nan_in_scenario(harness, tmp_path):

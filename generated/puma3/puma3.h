@@ -37,6 +37,8 @@ typedef casadi_real puma3_real;
 #define PUMA3_REAL_IS_DOUBLE 1
 #define PUMA3_ARM_SHA256 "94273ab9c3fbc5fd5eef78ea8209a0f0429adb99df2798c5ad27b4e88aa9c91a"
 #define PUMA3_GENERATOR_VERSION "0.1.0"
+/* header line of the reference table the closed-loop harness reads (units in brackets) */
+#define PUMA3_REFERENCE_HEADER "t[s],q_d0[rad],q_d1[rad],q_d2[rad],qd_d0[rad/s],qd_d1[rad/s],qd_d2[rad/s],qdd_d0[rad/s^2],qdd_d1[rad/s^2],qdd_d2[rad/s^2],p_x[m],p_y[m],p_z[m]"
 
 /* ---- puma3_rnea: underwater inverse dynamics tau(q, qd, qdd) (recursive Newton-Euler)
  * inputs:
@@ -209,14 +211,15 @@ int puma3_gripper_eval(
  *   arg[5] qdd_d   [3] rad/s^2 | m/s^2: reference joint accelerations
  *   arg[6] state   [9] -: controller state: x2_hat [3] rad/s, d_f [3] rad/s^2, PID integral [3] rad s (zero at start)
  *   arg[7] mode    [3] -: flags (0/1): sacd, observer, extended; (0,0,0) = PID only
+ *   arg[8] u_limit [1] V: amplifier input limit |u| <= u_limit, with PID anti-windup; <= 0: none
  * outputs:
  *   res[0] u       [3] V: amplifier input voltages
  *   res[1] state_next [9] -: controller state for the next period (same layout)
  *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
  *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 1085 CasADi instructions; 95 double locals on the stack
+ * cost: 1134 CasADi instructions; 99 double locals on the stack
  */
-#define PUMA3_CONTROLLER_STEP_SZ_ARG 8
+#define PUMA3_CONTROLLER_STEP_SZ_ARG 9
 #define PUMA3_CONTROLLER_STEP_SZ_RES 4
 #define PUMA3_CONTROLLER_STEP_SZ_IW 0
 #define PUMA3_CONTROLLER_STEP_SZ_W 0
@@ -228,6 +231,7 @@ int puma3_gripper_eval(
 #define PUMA3_CONTROLLER_STEP_QDD_D_SIZE 3
 #define PUMA3_CONTROLLER_STEP_STATE_SIZE 9
 #define PUMA3_CONTROLLER_STEP_MODE_SIZE 3
+#define PUMA3_CONTROLLER_STEP_U_LIMIT_SIZE 1
 #define PUMA3_CONTROLLER_STEP_U_SIZE 3
 #define PUMA3_CONTROLLER_STEP_STATE_NEXT_SIZE 9
 #define PUMA3_CONTROLLER_STEP_P_STAR_SIZE 3
@@ -242,6 +246,7 @@ int puma3_controller_step_eval(
     const casadi_real qdd_d[3],
     const casadi_real state[9],
     const casadi_real mode[3],
+    const casadi_real u_limit[1],
     casadi_real u[3],
     casadi_real state_next[9],
     casadi_real P_star[3],
@@ -359,11 +364,12 @@ int puma3_pid_eval(
  *   arg[1] u       [3] V: amplifier input voltages
  *   arg[2] friction_scale [1] -: multiplies k_v and M_fr (1 before the friction step)
  *   arg[3] dt      [1] s: step
+ *   arg[4] payload [1] kg: point mass held at the gripper point (0: none)
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 4352 CasADi instructions; 221 double locals on the stack
+ * cost: 5639 CasADi instructions; 241 double locals on the stack
  */
-#define PUMA3_PLANT_STEP_SZ_ARG 4
+#define PUMA3_PLANT_STEP_SZ_ARG 5
 #define PUMA3_PLANT_STEP_SZ_RES 1
 #define PUMA3_PLANT_STEP_SZ_IW 0
 #define PUMA3_PLANT_STEP_SZ_W 0
@@ -371,6 +377,7 @@ int puma3_pid_eval(
 #define PUMA3_PLANT_STEP_U_SIZE 3
 #define PUMA3_PLANT_STEP_FRICTION_SCALE_SIZE 1
 #define PUMA3_PLANT_STEP_DT_SIZE 1
+#define PUMA3_PLANT_STEP_PAYLOAD_SIZE 1
 #define PUMA3_PLANT_STEP_X_NEXT_SIZE 9
 int puma3_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int puma3_plant_step_eval(
@@ -378,6 +385,7 @@ int puma3_plant_step_eval(
     const casadi_real u[3],
     const casadi_real friction_scale[1],
     const casadi_real dt[1],
+    const casadi_real payload[1],
     casadi_real x_next[9],
     casadi_real w[]);
 

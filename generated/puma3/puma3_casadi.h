@@ -121,7 +121,7 @@ const casadi_int* puma3_controller_step_sparsity_in(casadi_int i);
 const casadi_int* puma3_controller_step_sparsity_out(casadi_int i);
 int puma3_controller_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int puma3_controller_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define puma3_controller_step_SZ_ARG 8
+#define puma3_controller_step_SZ_ARG 9
 #define puma3_controller_step_SZ_RES 4
 #define puma3_controller_step_SZ_IW 0
 #define puma3_controller_step_SZ_W 0
@@ -193,7 +193,7 @@ const casadi_int* puma3_plant_step_sparsity_in(casadi_int i);
 const casadi_int* puma3_plant_step_sparsity_out(casadi_int i);
 int puma3_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int puma3_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define puma3_plant_step_SZ_ARG 4
+#define puma3_plant_step_SZ_ARG 5
 #define puma3_plant_step_SZ_RES 1
 #define puma3_plant_step_SZ_IW 0
 #define puma3_plant_step_SZ_W 0

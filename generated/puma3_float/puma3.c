@@ -120,13 +120,14 @@ int puma3_controller_step_eval(
     const casadi_real qdd_d[3],
     const casadi_real state[9],
     const casadi_real mode[3],
+    const casadi_real u_limit[1],
     casadi_real u[3],
     casadi_real state_next[9],
     casadi_real P_star[3],
     casadi_real P_hat[3],
     casadi_real w[])
 {
-  const casadi_real* arg[8] = {0};
+  const casadi_real* arg[9] = {0};
   casadi_real* res[4] = {0};
   casadi_int iw[1];
   arg[0] = q;
@@ -137,6 +138,7 @@ int puma3_controller_step_eval(
   arg[5] = qdd_d;
   arg[6] = state;
   arg[7] = mode;
+  arg[8] = u_limit;
   res[0] = u;
   res[1] = state_next;
   res[2] = P_star;
@@ -220,16 +222,18 @@ int puma3_plant_step_eval(
     const casadi_real u[3],
     const casadi_real friction_scale[1],
     const casadi_real dt[1],
+    const casadi_real payload[1],
     casadi_real x_next[9],
     casadi_real w[])
 {
-  const casadi_real* arg[4] = {0};
+  const casadi_real* arg[5] = {0};
   casadi_real* res[1] = {0};
   casadi_int iw[1];
   arg[0] = x;
   arg[1] = u;
   arg[2] = friction_scale;
   arg[3] = dt;
+  arg[4] = payload;
   res[0] = x_next;
   return puma3_plant_step(arg, res, iw, w, 0);
 }

@@ -1,0 +1,57 @@
+"""Write the committed seed corpus of the fuzz targets (run from the repository root):
+    python fuzz/make_corpus.py
+Seeds: rest (all zero), exactly zero velocity at random postures, velocities that put a drag
+slice or a link's axial flow exactly at the Reynolds threshold, subnormals, -0, huge values,
+and controller inputs recorded from the closed loop."""
+import struct
+from pathlib import Path
+
+import numpy as np
+
+import codegen
+from codegen.fluid import threshold_speed
+from codegen.simulate import RUNS, LoopFunctions, simulate
+from codegen.trajectory import reference
+
+HERE = Path(__file__).resolve().parent
+
+
+def _write(folder: Path, name: str, values) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / name).write_bytes(struct.pack(f"<{len(values)}d", *[float(v) for v in values]))
+
+
+def main():
+    arm = codegen.default_arm()
+    n = arm.n
+    rnea, ctrl = HERE / "corpus" / "rnea", HERE / "corpus" / "controller"
+    rng = np.random.default_rng(0)
+    _write(rnea, "rest", np.zeros(3 * n + 12))
+    for k in range(3):
+        _write(rnea, f"zero_velocity_{k}", [*rng.uniform(-3, 3, n), *np.zeros(n), *rng.uniform(-5, 5, n), *np.zeros(12)])
+    for i, link in enumerate(arm.links):
+        v_axial = threshold_speed(arm.fluid, link.length)
+        v_slice = threshold_speed(arm.fluid, 2 * link.radius)
+        qd = np.zeros(n)
+        qd[i] = v_slice / (0.5 * link.length / arm.slices)   # innermost slice of a link at the threshold
+        _write(rnea, f"threshold_slice_{i}", [*np.zeros(n), *qd, *np.zeros(n), *np.zeros(12)])
+        _write(rnea, f"threshold_axial_{i}", [*np.zeros(n), *np.zeros(n), *np.zeros(n), v_axial, 0, 0, *np.zeros(9)])
+    _write(rnea, "subnormal_negzero", [5e-324, -0.0, 2.2250738585072014e-308] * (n + 4))
+    _write(rnea, "huge", [1e300, -1e300, 1e308] * (n + 4))
+    ref = reference(arm)
+    picks = set(range(0, len(ref.t), len(ref.t) // 6))
+    seen = []
+
+    def recorder(k, inputs, outputs):
+        if k in picks:
+            seen.append(np.concatenate([np.ravel(v) for v in inputs]))
+
+    simulate(arm, ref, RUNS[3], LoopFunctions.of(arm), recorder)
+    for k, v in enumerate(seen):
+        _write(ctrl, f"closed_loop_{k}", v)
+    _write(ctrl, "rest", np.zeros(9 * n + 4))
+    _write(ctrl, "subnormal_negzero", [5e-324, -0.0] * ((9 * n + 4) // 2 + 1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Reliability: fuzzed generated code, sanitized and valgrind-checked harness, bad CLI input,
+deterministic generation."""
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+import codegen
+from codegen.cli import REPO
+from codegen.export import arm_hash
+from codegen.harness_io import write_reference, write_scenario
+from codegen.run import HARNESS_SRC, _check
+from codegen.simulate import RUNS, initial_plant_state
+from codegen.trajectory import reference
+
+from tools import require_tools
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
+
+FUZZ_SECONDS = int(os.environ.get("UW_FUZZ_SECONDS", "30"))   # per target; CI: 2 x 30 s
+SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+SHORT_REF = REPO / "c_harness" / "tests" / "short_reference.csv"
+SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
+
+
+@pytest.fixture(scope="module")
+def fuzzers(tmp_path_factory):
+    require_tools("clang", "cmake")
+    build = tmp_path_factory.mktemp("fuzz")
+    _check(["cmake", "-S", str(REPO / "fuzz"), "-B", str(build), "-DCMAKE_C_COMPILER=clang"], "configuring fuzz")
+    _check(["cmake", "--build", str(build)], "building fuzz")
+    return build
+
+
+@pytest.mark.parametrize("target", ["rnea", "controller"])
+def test_fuzz_generated_code(fuzzers, target, tmp_path):
+    corpus = tmp_path / "corpus"
+    shutil.copytree(REPO / "fuzz" / "corpus" / target, corpus)
+    start = time.monotonic()
+    proc = subprocess.run([str(fuzzers / f"fuzz_{target}"), f"-max_total_time={FUZZ_SECONDS}", "-timeout=5",
+                           f"-artifact_prefix={tmp_path}/", str(corpus)], capture_output=True, text=True)
+    runs = [l for l in proc.stderr.splitlines() if l.startswith("Done")]
+    print(f"fuzz_{target}: {runs[-1] if runs else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
+    assert proc.returncode == 0, f"fuzz_{target} found a problem:\n{proc.stderr[-3000:]}"
+    assert runs, proc.stderr[-2000:]
+
+
+def _harness(build, flags=""):
+    _check(["cmake", "-S", str(HARNESS_SRC), "-B", str(build), "-DCMAKE_BUILD_TYPE=Debug",
+            f"-DMODEL_DIR={REPO / 'generated' / 'puma3'}", "-DMODEL_NAME=puma3",
+            f"-DCMAKE_C_FLAGS={flags}", f"-DCMAKE_EXE_LINKER_FLAGS={flags}"], "configuring the harness")
+    _check(["cmake", "--build", str(build)], "building the harness")
+    return build / "uwharness"
+
+
+def test_sanitized_harness_runs_default_scenario_clean(tmp_path):
+    require_tools("cmake", "gcc")
+    exe = _harness(tmp_path / "asan", SANITIZE)
+    arm = codegen.default_arm()
+    ref = reference(arm)
+    write_reference(tmp_path / "ref.csv", arm, ref)
+    write_scenario(tmp_path / "s.scenario", arm, RUNS[3], initial_plant_state(arm, ref))
+    start = time.monotonic()
+    proc = subprocess.run([str(exe), str(tmp_path / "ref.csv"), str(tmp_path / "s.scenario"), str(tmp_path / "o.csv")],
+                          capture_output=True, text=True)
+    print(f"ASan+UBSan harness, default scenario: {time.monotonic() - start:.1f} s")
+    assert proc.returncode == 0 and "runtime error" not in proc.stderr and "ERROR" not in proc.stderr, proc.stderr
+
+
+def test_harness_under_valgrind(tmp_path):
+    require_tools("cmake", "valgrind")
+    exe = _harness(tmp_path / "plain")
+    start = time.monotonic()
+    proc = subprocess.run(["valgrind", "-q", "--error-exitcode=1", "--leak-check=full", "--errors-for-leak-kinds=all",
+                           str(exe), str(SHORT_REF), str(SHORT_SCENARIO), str(tmp_path / "o.csv")],
+                          capture_output=True, text=True)
+    print(f"valgrind harness, short scenario: {time.monotonic() - start:.1f} s")
+    assert proc.returncode == 0, proc.stderr
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "codegen", *args], capture_output=True, text=True, cwd=cwd or REPO)
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (("generate", "--precision", "quad"), "invalid choice: 'quad'"),
+    (("generate", "no/such/arm.toml"), "no such arm file"),
+    (("report", "--vectors", "0"), "expected a positive integer, got 0"),
+    (("report", "--vectors", "many"), "expected a positive integer, got 'many'"),
+    (("faults", "--only", "meteor"), "--only meteor: unknown fault case"),
+    (("launch",), "invalid choice: 'launch'"),
+])
+def test_bad_cli_arguments(args, fragment):
+    proc = _cli(*args)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert fragment in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_generate_into_a_file_is_refused(tmp_path):
+    target = tmp_path / "afile"
+    target.write_text("x")
+    proc = _cli("generate", "--out", str(target))
+    assert proc.returncode == 2 and "exists and is not a folder" in proc.stderr
+    assert target.read_text() == "x"
+
+
+def test_run_with_bad_arm_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((REPO / "codegen" / "arms" / "puma3.toml").read_text().replace("slices = 10", "slices = 0"))
+    results = tmp_path / "results"
+    proc = _cli("run", str(bad), "--results", str(results))
+    assert proc.returncode == 2 and "'slices'" in proc.stderr
+    assert not results.exists()
+
+
+def test_header_records_generator_version_and_arm_hash():
+    header = (REPO / "generated" / "puma3" / "puma3.h").read_text()
+    assert f'PUMA3_ARM_SHA256 "{arm_hash(codegen.default_arm())}"' in header
+    assert f'PUMA3_GENERATOR_VERSION "{codegen.__version__}"' in header
+
+
+def test_generating_twice_is_byte_identical(tmp_path):
+    for out in ("a", "b"):
+        assert _cli("generate", "--out", str(tmp_path / out)).returncode == 0
+    for path in (tmp_path / "a").iterdir():
+        assert path.read_bytes() == (tmp_path / "b" / path.name).read_bytes(), path.name
