@@ -143,7 +143,7 @@ def test_cli_generates_for_another_arm(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "cartesian4.c", "cartesian4.h",
-                                                     "cartesian4_casadi.c"]
+                                                     "cartesian4_casadi.c", "cartesian4_casadi.h"]
 
 
 def test_standard_dh_conversion_of_com():
