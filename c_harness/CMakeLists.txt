@@ -16,6 +16,7 @@ configure_file(model_config.h.in "${CMAKE_CURRENT_BINARY_DIR}/model_config.h" @O
 add_executable(uwharness harness.c scenario.c faults.c)
 target_include_directories(uwharness PRIVATE "${CMAKE_CURRENT_BINARY_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(uwharness PRIVATE ${MODEL_NAME})
+target_compile_definitions(uwharness PRIVATE _POSIX_C_SOURCE=199309L)
 set_target_properties(uwharness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(uwharness PRIVATE -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion)

@@ -7,12 +7,16 @@
  * run controller_step, log the row, then advance the plant plant_substeps RK4 steps with the
  * voltage held; k_v and M_fr are scaled from the first period with t_k >= friction_step_time.
  * The Python reference (codegen/simulate.py) does the same with the same CasADi functions.
- * Output is written to OUT.csv.tmp and renamed when the run completes. Exit codes: 0 success,
- * 1 numerical failure, 2 bad arguments or input files. Nothing is allocated in the loop.
+ * The reference is read and checked whole before the loop (one allocation); the loop's own
+ * time is printed on stdout. Output is written to OUT.csv.tmp and renamed when the run
+ * completes. Exit codes: 0 success, 1 numerical failure, 2 bad arguments or input files.
+ * Nothing is allocated in the loop.
  */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "faults.h"
 #include "scenario.h"
@@ -37,12 +41,53 @@ static void write_header(FILE *out) {
   fputs(",p_x,p_y,p_z,err_mm\n", out);
 }
 
+static double *table;   /* the whole reference, REFERENCE_COLS per row */
+
 static int fail(const char *msg, const char *tmp, FILE *out, reference_t *ref, int code) {
   fprintf(stderr, "uwharness: error: %s\n", msg);
   if (out != NULL) fclose(out);
   if (tmp != NULL) remove(tmp);
   if (ref != NULL) reference_close(ref);
+  free(table);
   return code;
+}
+
+static double seconds(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* Read and check every row (time column k * control period); returns the row count or -1. */
+static long load_reference(reference_t *ref, const char *path, double period, char *err, size_t errlen) {
+  long rows = 0, cap = 0;
+  double row[REFERENCE_COLS];
+  int rc;
+  while ((rc = reference_next(ref, row, err, errlen)) == 1) {
+    if (fabs(row[0] - (double)rows * period) > TIME_TOL * (1.0 + fabs(row[0]))) {
+      snprintf(err, errlen, "%s line %ld: t = %.17g, expected %.17g (row k at k * control_period %g s)", path,
+               ref->line, row[0], (double)rows * period, period);
+      return -1;
+    }
+    if (rows == cap) {
+      double *grown;
+      cap = cap ? 2 * cap : 4096;
+      grown = realloc(table, (size_t)cap * REFERENCE_COLS * sizeof *table);
+      if (grown == NULL) {
+        snprintf(err, errlen, "%s: out of memory at row %ld", path, rows);
+        return -1;
+      }
+      table = grown;
+    }
+    memcpy(table + rows * REFERENCE_COLS, row, sizeof row);
+    rows++;
+  }
+  if (rc < 0) return -1;
+  if (rows == 0) {
+    snprintf(err, errlen, "%s: no data rows after the header", path);
+    return -1;
+  }
+  return rows;
 }
 
 int main(int argc, char **argv) {
@@ -51,15 +96,16 @@ int main(int argc, char **argv) {
   static real_t w_ctrl[MODEL_CONTROLLER_SZ_W + 1], w_plant[MODEL_PLANT_SZ_W + 1], w_grip[MODEL_GRIPPER_SZ_W + 1];
   static real_t w_meas[MODEL_MEASURE_SZ_W + 1];
   char err[HARNESS_ERR], tmp[4096];
-  double row[REFERENCE_COLS], log[NCOLS];
+  double log[NCOLS], t_start, t_loop;
+  long rows;
   real_t row_r[REFERENCE_COLS], mode[3];
   real_t x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[3 * N], state_next[3 * N];
   real_t p_star[N], p_hat[N], p[3], scale, dt, step_dt, late, payload, u_limit;
   real_t q_true[N], x2_true[N], cur_true[N], u_prev[N], held_q[N], held_x2[N], held_cur[N];
   int have_prev = 0;
   rng_t rng;
-  long k = 0;
-  int rc, s, i;
+  long k;
+  int s, i;
   FILE *out;
 
   if (argc != 4) {
@@ -75,7 +121,11 @@ int main(int argc, char **argv) {
              MODEL_ARM_SHA256);
     return fail(err, NULL, NULL, NULL, 2);
   }
+  t_start = seconds();
   if (reference_open(&ref, argv[1], err, sizeof err) != 0) return fail(err, NULL, NULL, NULL, 2);
+  rows = load_reference(&ref, argv[1], sc.control_period, err, sizeof err);
+  if (rows < 0) return fail(err, NULL, NULL, &ref, 2);
+  reference_close(&ref);
   if (strlen(argv[3]) + 5 > sizeof tmp) return fail("output path too long", NULL, NULL, &ref, 2);
   snprintf(tmp, sizeof tmp, "%s.tmp", argv[3]);
   out = fopen(tmp, "w");
@@ -93,15 +143,12 @@ int main(int argc, char **argv) {
   u_limit = (real_t)sc.voltage_limit;
   rng_seed(&rng, (uint64_t)sc.seed);
 
-  while ((rc = reference_next(&ref, row, err, sizeof err)) == 1) {
+  t_loop = seconds();
+  for (k = 0; k < rows; k++) {
+    const double *row = table + k * REFERENCE_COLS;
     const double t = row[0], *p_d = row + 1 + 3 * N;
     const real_t *q_d = row_r + 1, *qd_d = row_r + 1 + N, *qdd_d = row_r + 1 + 2 * N;
     double e2 = 0.0;
-    if (fabs(t - (double)k * sc.control_period) > TIME_TOL * (1.0 + fabs(t))) {
-      snprintf(err, sizeof err, "%s line %ld: t = %.17g, expected %.17g (row k at k * control_period %g s)",
-               argv[1], ref.line, t, (double)k * sc.control_period, sc.control_period);
-      return fail(err, tmp, out, &ref, 2);
-    }
     for (i = 0; i < REFERENCE_COLS; i++) row_r[i] = (real_t)row[i];
     model_measure(x, q_true, x2_true, cur_true, w_meas);
     /* sensor faults, in the order of codegen/simulate.py */
@@ -138,11 +185,11 @@ int main(int argc, char **argv) {
     }
     for (i = 0; i < 3; i++) log[1 + 6 * N + i] = p[i];
     log[NCOLS - 1] = sqrt(e2) * 1e3;
-    write_row(out, log, NCOLS);
+    if (k % (long)sc.log_every == 0) write_row(out, log, NCOLS);
     for (i = 0; i < NCOLS; i++) {
       if (!isfinite(log[i])) {
         snprintf(err, sizeof err, "t = %.6f s: logged value %d is not finite (the loop diverged)", t, i);
-        return fail(err, tmp, out, &ref, 1);
+        return fail(err, tmp, out, NULL, 1);
       }
     }
     {
@@ -164,18 +211,15 @@ int main(int argc, char **argv) {
     }
     memcpy(u_prev, u, sizeof u);
     have_prev = 1;
-    k++;
   }
-  if (rc < 0) return fail(err, tmp, out, &ref, 2);
-  if (k == 0) {
-    snprintf(err, sizeof err, "%s: no data rows after the header", argv[1]);
-    return fail(err, tmp, out, &ref, 2);
-  }
-  reference_close(&ref);
+  t_loop = seconds() - t_loop;
+  free(table);
+  table = NULL;
   if (fclose(out) != 0 || rename(tmp, argv[3]) != 0) {
     snprintf(err, sizeof err, "%s: cannot complete the output", argv[3]);
     remove(tmp);
     return fail(err, NULL, NULL, NULL, 2);
   }
+  printf("uwharness: %ld periods, loop %.6f s, total %.6f s\n", rows, t_loop, seconds() - t_start);
   return 0;
 }

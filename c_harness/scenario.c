@@ -96,6 +96,7 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
       {"stuck_start", 0, 1, &s->stuck_start, 0, 1e9},
       {"stuck_periods", 0, 1, &s->stuck_periods, 0, 1e12},
       {"jitter", 0, 1, &s->jitter, 0, 1},
+      {"log_every", 0, 1, &s->log_every, 1, 1e12},
   };
   enum { NKEYS = sizeof keys / sizeof keys[0] };
   int seen[NKEYS] = {0};
@@ -106,6 +107,7 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   memset(s, 0, sizeof *s);
   s->seed = 1.0;
   s->friction_step2_scale = 1.0;
+  s->log_every = 1.0;
   f = fopen(path, "r");
   if (f == NULL) {
     snprintf(err, errlen, "%s: cannot open the scenario file (%s)", path, strerror(errno));
@@ -167,8 +169,8 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   }
   s->plant_substeps = (int)substeps;
   if (substeps != (double)s->plant_substeps || s->encoder_counts != floor(s->encoder_counts) ||
-      s->stuck_periods != floor(s->stuck_periods)) {
-    snprintf(err, errlen, "%s: plant_substeps, encoder_counts and stuck_periods must be integers", path);
+      s->stuck_periods != floor(s->stuck_periods) || s->log_every != floor(s->log_every)) {
+    snprintf(err, errlen, "%s: plant_substeps, encoder_counts, stuck_periods and log_every must be integers", path);
     return -1;
   }
   return 0;

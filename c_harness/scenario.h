@@ -33,6 +33,7 @@ typedef struct {
   double stuck_start;           /* s */
   double stuck_periods;         /* control periods, 0: never */
   double jitter;                /* command delay, fraction of a period (uniform 0..jitter) */
+  double log_every;             /* write every k-th period to the output (1: all) */
 } scenario_t;
 
 typedef struct {

@@ -358,8 +358,14 @@ def _check_psd(t: Table, key: str, m) -> None:
         raise t.fail(key, "a positive semi-definite matrix (all eigenvalues >= 0)", [list(r) for r in m])
 
 
+def _exact(x: float) -> float:
+    """cos/sin of a multiple of pi/2 as exact 0/+-1 (6e-17 is not 0 to the symbolic model)."""
+    r = round(x)
+    return float(r) if abs(x - r) < 1e-15 else x
+
+
 def _rot_x4(alpha: float) -> np.ndarray:
-    c, s = math.cos(alpha), math.sin(alpha)
+    c, s = _exact(math.cos(alpha)), _exact(math.sin(alpha))
     return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
 
 

@@ -82,6 +82,14 @@ def _cmd_faults(args) -> int:
     return 1 if bad else 0
 
 
+def _cmd_bench(args) -> int:
+    from .bench import print_bench, run_bench
+    result = run_bench(_load(args.arm_file), Path(args.out), args.quick)
+    print_bench(result)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -100,6 +108,11 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--results", default="results", help="output folder (default: results)")
     f.add_argument("--only", help="run one fault case by name")
     f.set_defaults(func=_cmd_faults)
+    b = sub.add_parser("bench", help="per-call times, op counts, closed-loop speed, scaling")
+    b.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    b.add_argument("--out", default="results/bench.json", help="output (default: results/bench.json)")
+    b.add_argument("--quick", action="store_true", help="reduced setting (fewer repeats, small scaling grid)")
+    b.set_defaults(func=_cmd_bench)
     e = sub.add_parser("report", help="Cortex-M4F size, stack, ops, emulated run and static analysis")
     e.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
     e.add_argument("--out", default="results/embedded.json", help="report file (default: results/embedded.json)")

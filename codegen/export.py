@@ -94,6 +94,10 @@ def _essential_types(src: str) -> str:
     src = _ARG_READ.sub(r"\g<1>0.;", src)
     src = _HELPER.sub(r"static casadi_real \1", src)
     src = src.replace(_SIGN, "return (x<0.) ? -1. : ((x>0.) ? 1. : x);")
+    # fmax as a select, with fmax's NaN rule (the non-NaN operand wins) and, for equal operands,
+    # glibc's choice of y: no libm call (fmax is a call on x86-64 without -ffast-math and fmaxf
+    # one on the M4F), same values as the CasADi VM's std::fmax
+    src = src.replace("return fmax(x, y);", "return ((x > y) || (y != y)) ? x : y;")
     return _DECLS.sub(lambda m: "\n".join(f"  casadi_real {v};" for v in m.group(1).split(", ")), src)
 
 

@@ -47,6 +47,14 @@ def threshold_speed(fluid: Fluid, length: float) -> float:
     return fluid.re_threshold * fluid.viscosity / (fluid.density * length)
 
 
+def regime_switch(speed, v_switch: float, c_lin: float, c_quad: float):
+    """Drag coefficient (force / velocity): ``c_lin`` up to the threshold speed, ``c_quad speed``
+    above it (the paper's hard switch at Re = re_threshold). (With continuous default coefficients
+    this equals fmax(c_lin, c_quad speed), one op fewer, but C's fmax is a libm call on x86-64 and
+    on the M4F and measured 50 % slower than the select.)"""
+    return ca.if_else(speed <= v_switch, c_lin, c_quad * speed)
+
+
 def drag_wrench(fluid: Fluid, link: Link, slices: int, v, w):
     """Axial drag, spin moment and sliced transverse drag, force and moment about origin i."""
     lf, r, l = link.fluid, link.radius, link.length
@@ -55,9 +63,8 @@ def drag_wrench(fluid: Fluid, link: Link, slices: int, v, w):
     v_s = v + ca.cross(w, origin)
     v_axial = ca.dot(v_s, e_l)
     speed_axial = ca.fabs(v_axial)
-    c_axial = ca.if_else(speed_axial <= threshold_speed(fluid, l),
-                         lf.k_axial * eta * l,
-                         0.5 * rho * lf.cd_axial * math.pi * r ** 2 * speed_axial)
+    c_axial = regime_switch(speed_axial, threshold_speed(fluid, l), lf.k_axial * eta * l,
+                            0.5 * rho * lf.cd_axial * math.pi * r ** 2)
     f_axial = c_axial * v_axial * e_l
     m_spin = lf.k_spin * eta * r * ca.dot(w, e_l) * e_l
 
@@ -73,7 +80,7 @@ def drag_wrench(fluid: Fluid, link: Link, slices: int, v, w):
         s = (j + 0.5) * dh
         # |u + s b|; fmax guards the rounding of an exact zero into a tiny negative.
         speed = ca.sqrt(ca.fmax(uu + 2 * s * ub + s * s * bb, 0))
-        c = ca.if_else(speed <= v_switch, c_lin, c_quad * speed)
+        c = regime_switch(speed, v_switch, c_lin, c_quad)
         sum_c, sum_cs, sum_css = sum_c + c, sum_cs + c * s, sum_css + c * s * s
     f_transverse = sum_c * u + sum_cs * b
     # sum_j (origin + s_j e_L) x c_j (u + s_j b)

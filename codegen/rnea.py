@@ -16,8 +16,9 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
-from .arm import Arm, Link
+from .arm import Arm, Link, _exact
 from . import fluid as fl
 
 E_Z = ca.DM([0.0, 0.0, 1.0])
@@ -39,13 +40,7 @@ class LinkMotion:
     dw: ca.SX     # rad/s^2
     v: ca.SX      # m/s, joint-origin velocity
     a: ca.SX      # m/s^2, joint-origin acceleration
-    g: ca.SX      # m/s^2, gravity
-
-
-def _exact(x: float) -> float:
-    """cos/sin of multiples of pi/2 as exact 0/+-1, so CasADi drops the dead products."""
-    r = round(x)
-    return float(r) if abs(x - r) < 1e-15 else x
+    g: ca.SX | None   # m/s^2, gravity (None when folded into the base acceleration)
 
 
 def joint_transform(link: Link, q_i):
@@ -63,7 +58,8 @@ def joint_transform(link: Link, q_i):
 
 
 def forward_pass(arm: Arm, q, qd, qdd, base: Base, gravity):
-    """Per-link motion, base to tip. Returns (motions, A_i^{i-1} list, origin i in frame i-1 list)."""
+    """Per-link motion, base to tip. Returns (motions, A_i^{i-1} list, origin i in frame i-1 list).
+    ``gravity=None``: gravity is already folded into ``base.a0`` and not propagated."""
     w, dw, v, a, g = base.w0, base.dw0, base.v0, base.a0, gravity
     motions, rots, origins = [], [], []
     for i, link in enumerate(arm.links):
@@ -79,7 +75,7 @@ def forward_pass(arm: Arm, q, qd, qdd, base: Base, gravity):
             w = w_in
             a_new = a_new + 2 * qd[i] * ca.cross(w, E_Z) + E_Z * qdd[i]
             v_new = v_new + E_Z * qd[i]
-        v, a, g = v_new, a_new, ca.mtimes(rot, g)
+        v, a, g = v_new, a_new, (None if g is None else ca.mtimes(rot, g))
         motions.append(LinkMotion(w, dw, v, a, g))
         rots.append(rot)
         origins.append(p)
@@ -92,10 +88,16 @@ def point_acceleration(m: LinkMotion, r):
 
 
 def rigid_wrench(link: Link, m: LinkMotion):
-    """Force and moment (about origin i) the joint supplies to move the link's own mass."""
-    c, inertia = ca.DM(link.com), ca.DM(link.inertia)
-    f = link.mass * (point_acceleration(m, c) - m.g)
-    n = ca.cross(c, f) + ca.mtimes(inertia, m.dw) + ca.cross(m.w, ca.mtimes(inertia, m.w))
+    """Force and moment (about origin i) the joint supplies to move the link's own mass and hold
+    its weight. With the first moment h = m c and the inertia about the origin
+    I_o = I_c + m (|c|^2 1 - c c^T): f = m (a - g) + dw x h + w x (w x h),
+    n = I_o dw + w x (I_o w) + h x (a - g)."""
+    c = np.array(link.com)
+    h = ca.DM(link.mass * c)
+    i_o = ca.DM(np.array(link.inertia) + link.mass * (c @ c * np.eye(3) - np.outer(c, c)))
+    a = m.a if m.g is None else m.a - m.g
+    f = link.mass * a + ca.cross(m.dw, h) + ca.cross(m.w, ca.cross(m.w, h))
+    n = ca.mtimes(i_o, m.dw) + ca.cross(m.w, ca.mtimes(i_o, m.w)) + ca.cross(h, a)
     return f, n
 
 
@@ -128,10 +130,18 @@ def backward_pass(arm: Arm, motions, rots, origins):
 
 
 def rnea(arm: Arm, q, qd, qdd, base: Base | None = None):
-    """Inverse dynamics tau(q, qd, qdd; base), CasADi SX expression of size n."""
+    """Inverse dynamics tau(q, qd, qdd; base), CasADi SX expression of size n.
+
+    Without fluid, gravity is folded into the base acceleration (a0 - g, the classical RNEA
+    trick: one propagation fewer); in water the true accelerations are needed by the added mass
+    and gravity is propagated as a vector."""
     if base is None:
         base = Base(*(ca.SX.zeros(3) for _ in range(4)))
-    motions, rots, origins = forward_pass(arm, q, qd, qdd, base, ca.DM(arm.gravity))
+    if arm.has_fluid:
+        motions, rots, origins = forward_pass(arm, q, qd, qdd, base, ca.DM(arm.gravity))
+    else:
+        folded = Base(base.v0, base.w0, base.dw0, base.a0 - ca.DM(arm.gravity))
+        motions, rots, origins = forward_pass(arm, q, qd, qdd, folded, None)
     return backward_pass(arm, motions, rots, origins)
 
 

@@ -44,10 +44,12 @@ def build_harness(model_dir: Path, name: str, build_dir: Path) -> Path:
     return build_dir / "uwharness"
 
 
-def run_harness(exe: Path, ref_csv: Path, scenario: Path, out: Path) -> None:
+def run_harness(exe: Path, ref_csv: Path, scenario: Path, out: Path) -> str:
+    """Run the C harness; returns what it printed (its loop and total times)."""
     proc = subprocess.run([str(exe), str(ref_csv), str(scenario), str(out)], capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"harness run {scenario.name} failed (exit {proc.returncode}): {proc.stderr.strip()}")
+    return proc.stdout
 
 
 def first_difference(c_log: np.ndarray, py_log: np.ndarray, columns: list[str], tol: float):

@@ -51,7 +51,7 @@ typedef casadi_real puma3_real;
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] tau     [3] N m | N: joint torques (revolute) | forces (prismatic)
- * cost: 1158 CasADi instructions; 111 float locals on the stack
+ * cost: 898 CasADi instructions; 110 float locals on the stack
  */
 #define PUMA3_RNEA_SZ_ARG 7
 #define PUMA3_RNEA_SZ_RES 1
@@ -87,7 +87,7 @@ int puma3_rnea_eval(
  *   arg[5] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] M       [3x3 (column-major)] kg m^2 | kg m | kg: mass matrix, symmetric
- * cost: 224 CasADi instructions; 27 float locals on the stack
+ * cost: 206 CasADi instructions; 27 float locals on the stack
  */
 #define PUMA3_MASS_MATRIX_SZ_ARG 6
 #define PUMA3_MASS_MATRIX_SZ_RES 1
@@ -121,7 +121,7 @@ int puma3_mass_matrix_eval(
  *   arg[5] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] h       [3] N m | N: bias torques / forces
- * cost: 1152 CasADi instructions; 110 float locals on the stack
+ * cost: 892 CasADi instructions; 109 float locals on the stack
  */
 #define PUMA3_BIAS_SZ_ARG 6
 #define PUMA3_BIAS_SZ_RES 1
@@ -156,7 +156,7 @@ int puma3_bias_eval(
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] qdd     [3] rad/s^2 | m/s^2: joint accelerations
- * cost: 1395 CasADi instructions; 137 float locals on the stack
+ * cost: 1119 CasADi instructions; 129 float locals on the stack
  */
 #define PUMA3_FORWARD_DYNAMICS_SZ_ARG 7
 #define PUMA3_FORWARD_DYNAMICS_SZ_RES 1
@@ -187,7 +187,7 @@ int puma3_forward_dynamics_eval(
  *   arg[0] q       [3] rad | m: joint positions (revolute | prismatic)
  * outputs:
  *   res[0] p       [3] m: gripper point in the base frame
- * cost: 63 CasADi instructions; 14 float locals on the stack
+ * cost: 58 CasADi instructions; 14 float locals on the stack
  */
 #define PUMA3_GRIPPER_SZ_ARG 1
 #define PUMA3_GRIPPER_SZ_RES 1
@@ -217,7 +217,7 @@ int puma3_gripper_eval(
  *   res[1] state_next [9] -: controller state for the next period (same layout)
  *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
  *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 1134 CasADi instructions; 99 float locals on the stack
+ * cost: 976 CasADi instructions; 99 float locals on the stack
  */
 #define PUMA3_CONTROLLER_STEP_SZ_ARG 9
 #define PUMA3_CONTROLLER_STEP_SZ_RES 4
@@ -367,7 +367,7 @@ int puma3_pid_eval(
  *   arg[4] payload [1] kg: point mass held at the gripper point (0: none)
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 5639 CasADi instructions; 241 float locals on the stack
+ * cost: 4968 CasADi instructions; 216 float locals on the stack
  */
 #define PUMA3_PLANT_STEP_SZ_ARG 5
 #define PUMA3_PLANT_STEP_SZ_RES 1

@@ -1,0 +1,76 @@
+/* Per-call time of the generated functions (host). Prints one JSON object: median ns per call
+ * over REPEATS repeats of a timed loop, inputs cycled over NSTATES pseudo-random states.
+ *   bench_model [REPEATS] */
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "model_config.h"
+
+#define N MODEL_N
+#define NSTATES 64
+#define MAXIN (9 * N + 16)
+
+typedef casadi_real real_t;
+static real_t in[NSTATES][MAXIN], out[4][9 * N * N + 16];
+static volatile real_t sink;
+
+static double now_ns(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b) {
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static void call(int which, const real_t *v) {
+  static const real_t zero[3] = {0, 0, 0}, mode[3] = {1, 1, 1}, no_limit = 0;
+  switch (which) {
+    case 0: (void)MODEL_RNEA(v, v + N, v + 2 * N, zero, zero, zero, zero, out[0], NULL); break;
+    case 1: (void)MODEL_MASS(v, v + N, zero, zero, zero, zero, out[1], NULL); break;
+    case 2: (void)MODEL_FD(v, v + N, v + 2 * N, zero, zero, zero, zero, out[2], NULL); break;
+    default:
+      (void)MODEL_CONTROLLER(v, v + N, v + 2 * N, v + 3 * N, v + 4 * N, v + 5 * N, v + 6 * N, mode, &no_limit,
+                             out[3], out[3] + N, out[3] + 4 * N, out[3] + 5 * N, NULL);
+  }
+  sink = out[which < 3 ? which : 3][0];
+}
+
+static double median_ns(int which, int repeats) {
+  double t[101], t0;
+  long calls = 1, k;
+  int r;
+  /* grow the loop until one repeat takes >= 5 ms */
+  for (;;) {
+    t0 = now_ns();
+    for (k = 0; k < calls; k++) call(which, in[k % NSTATES]);
+    if (now_ns() - t0 > 5e6 || calls > (1L << 26)) break;
+    calls *= 2;
+  }
+  for (r = 0; r < repeats; r++) {
+    t0 = now_ns();
+    for (k = 0; k < calls; k++) call(which, in[k % NSTATES]);
+    t[r] = (now_ns() - t0) / (double)calls;
+  }
+  qsort(t, (size_t)repeats, sizeof t[0], cmp);
+  return t[repeats / 2];
+}
+
+int main(int argc, char **argv) {
+  static const char *const names[] = {"rnea", "mass_matrix", "forward_dynamics", "controller_step"};
+  int repeats = argc > 1 ? atoi(argv[1]) : 21, i, j;
+  unsigned s = 12345u;
+  if (repeats < 1 || repeats > 101) repeats = 21;
+  for (i = 0; i < NSTATES; i++)
+    for (j = 0; j < MAXIN; j++) {
+      s = s * 1103515245u + 12345u;
+      in[i][j] = (real_t)((double)(s >> 8) / 16777216.0 * 2.0 - 1.0);
+    }
+  printf("{");
+  for (i = 0; i < 4; i++) printf("%s\"%s\": %.3f", i ? ", " : "", names[i], median_ns(i, repeats));
+  printf("}\n");
+  return 0;
+}
