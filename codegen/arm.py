@@ -11,6 +11,8 @@ is in README.md ("Arm file") and in the commented default arm, ``codegen/arms/pu
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import tomllib
 import warnings
@@ -136,6 +138,7 @@ class Arm:
     controller: Controller
     scenario: Scenario
     source: str               # file it came from
+    sha256: str = ""          # of the arm file's bytes (of the canonical JSON for a dict)
 
     @property
     def n(self) -> int:
@@ -150,12 +153,17 @@ def load_arm(path) -> Arm:
     """Load and validate an arm file; raises ArmFileError naming file, field and fix."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
+        data = tomllib.loads(raw.decode("utf-8"))
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such arm file: check the path") from None
+    except IsADirectoryError:
+        raise ArmFileError(f"{path}: is a folder, not an arm file") from None
+    except UnicodeDecodeError as exc:
+        raise ArmFileError(f"{path}: not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
-    return arm_from_dict(data, str(path))
+    return replace(arm_from_dict(data, str(path)), sha256=hashlib.sha256(raw).hexdigest())
 
 
 def default_arm() -> Arm:
@@ -187,7 +195,8 @@ def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
         alpha, a = _modified_offsets(dh, i, convention)
         links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab, dh, i, convention))
     tool = tuple(float(x) for x in (frames[-1] @ np.array([*tool_std, 1.0]))[:3])
-    return Arm(name, tuple(links), gravity, slices, tool, fluid, controller, scenario, source)
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    return Arm(name, tuple(links), gravity, slices, tool, fluid, controller, scenario, source, digest)
 
 
 # -- sections -------------------------------------------------------------------------------

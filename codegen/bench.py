@@ -150,8 +150,9 @@ def pinocchio_times(arm: Arm, repeats: int) -> dict | None:
             "crba_ns": _median_ns(lambda: pin.crba(model, data, q), repeats),
             "aba_ns": _median_ns(lambda: pin.aba(model, data, q, v, tau), repeats),
             "python_overhead_ns": _median_ns(lambda: data.oMi, repeats),
-            "called_from": "Python (pin wheel); a C++ build against the wheel's headers needs Eigen, "
-                           "which the wheel does not ship"}
+            "called_from": "Python (pin wheel): a C++ build against the wheel's headers (they need Eigen, "
+                           "which the wheel does not ship) was not attempted; read the ratios with the "
+                           "measured Python overhead of a trivial Pinocchio attribute access"}
 
 
 def op_count_table(arms: list[Arm]) -> list[dict]:

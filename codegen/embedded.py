@@ -30,7 +30,7 @@ TOLERANCE = {"float": SP_TOL, "double": DP_TOL}
 # A vector is sign-ambiguous when the observer's sign(e), e = x2 - x2_hat, differs between the
 # double inputs and their float roundings (the same IEEE float subtraction the target does):
 # the switching term then differs by 2 g*; such vectors are counted and not compared.
-INPUTS = ("q", "x2", "i", "q_d", "qd_d", "qdd_d", "state", "mode")
+INPUTS = ("q", "x2", "i", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit")
 OUTPUTS = ("u", "state_next", "p_star", "p_hat")
 
 
@@ -58,11 +58,13 @@ def record_vectors(arm: Arm, ref: Reference, count: int = 1000) -> Vectors:
 
     def recorder(k, inputs, outputs):
         if k in picks:
-            rows_in.append([np.array(v, dtype=float).copy() for v in inputs])
-            rows_out.append([np.array(v, dtype=float).copy() for v in outputs])
+            rows_in.append([np.atleast_1d(np.array(v, dtype=float)).copy() for v in inputs])
+            rows_out.append([np.atleast_1d(np.array(v, dtype=float)).copy() for v in outputs])
 
     for run in RUNS:
         simulate(arm, ref, run, fns, recorder)
+    if len(rows_in[0]) != len(INPUTS):
+        raise ValueError(f"controller_step has {len(rows_in[0])} inputs, the vector format {len(INPUTS)}")
     inputs = {name: np.array([r[i] for r in rows_in]) for i, name in enumerate(INPUTS)}
     outputs = {name: np.array([r[i] for r in rows_out]) for i, name in enumerate(OUTPUTS)}
     n = arm.n

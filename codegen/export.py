@@ -10,7 +10,6 @@ Files are rendered into a temporary folder first and moved into place only when 
 """
 from __future__ import annotations
 
-import hashlib
 import re
 import shutil
 import tempfile
@@ -77,6 +76,7 @@ _RELEASE = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$"
 
 _COMPARE = re.compile(r"=\((a\d+)(<=|<|==|!=|>=|>)(a\d+)\);")
 _NOT = re.compile(r"=\(!(a\d+)\);")
+_LOGIC = re.compile(r"=\((a\d+)(&&|\|\|)(a\d+)\);")
 _SELECT = re.compile(r"\((a\d+)\?(a\d+):0\)")
 _ARG_READ = re.compile(r"(arg\[\d+\]\? arg\[\d+\]\[\d+\] : )0;")
 _HELPER = re.compile(r"^casadi_real (casadi_\w+\(casadi_real)", re.M)
@@ -90,6 +90,7 @@ def _essential_types(src: str) -> str:
     typed zero literals, file-local helpers, one declaration per statement."""
     src = _COMPARE.sub(r"=((\1\2\3) ? 1. : 0.);", src)
     src = _NOT.sub(r"=((\1==0.) ? 1. : 0.);", src)
+    src = _LOGIC.sub(r"=(((\1!=0.) \2 (\3!=0.)) ? 1. : 0.);", src)
     src = _SELECT.sub(r"((\1!=0.) ? \2 : 0.)", src)
     src = _ARG_READ.sub(r"\g<1>0.;", src)
     src = _HELPER.sub(r"static casadi_real \1", src)
@@ -148,7 +149,7 @@ def _function_view(e: Export, src: str) -> dict:
 
 def arm_hash(arm: Arm) -> str:
     """sha256 of the arm file's bytes (the description the code was generated from)."""
-    return hashlib.sha256(Path(arm.source).read_bytes()).hexdigest()
+    return arm.sha256
 
 
 def render(arm: Arm, exports: list[Export], precision: str = "double", raw: bool = False) -> dict[str, str]:

@@ -22,8 +22,14 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 FLOAT_LIBM = {"sinf", "cosf", "tanf", "tanhf", "sqrtf", "fabsf", "fmaxf", "fminf", "expf", "logf", "atan2f"}
 VECTORS = 1000
 MAX_SKIPPED = 10               # sign-ambiguous vectors (float rounding flips sign(e)) tolerated
-FLOAT_LOOP_ERR_MM = 0.25       # |gripper error, float loop - double loop|, every step
-FLOAT_LOOP_MEDIAN_REL = 0.02   # relative change of the median error
+FLOAT_LOOP_ERR_MM = 0.25       # |gripper error, float loop - double loop|, every step after the settle time
+# During the start from rest the drives pass x2 = 0, where float and double may disagree on the
+# sign of the controller's Coulomb compensation (a 0.017 V step): a larger, transient difference.
+FLOAT_STARTUP_ERR_MM = 1.0
+FLOAT_LOOP_MEDIAN_REL = 0.02   # relative change of the median error, plus
+# the float plant's own integration error: q ~ 2.6 rad advances by ~1e-4 rad a step with float
+# spacing 2.4e-7 rad, a random walk of ~sqrt(26000) 1.2e-7 = 2e-5 rad, 0.02 mm at 0.86 m reach
+FLOAT_LOOP_MEDIAN_ABS_MM = 0.02
 
 
 def _m4f_objects(folder, tmp_path):
@@ -95,12 +101,17 @@ def test_host_float_closed_loop_keeps_paper_ordering(tmp_path):
         for p, exe in exes.items():
             run_harness(exe, tmp_path / "ref.csv", tmp_path / f"{run.name}.scenario", tmp_path / f"{run.name}_{p}.csv")
             logs[p] = read_log(tmp_path / f"{run.name}_{p}.csv")[1]
-        diff = np.abs(logs["double"][:, -1] - logs["float"][:, -1]).max()
+        gap = np.abs(logs["double"][:, -1] - logs["float"][:, -1])
+        settled = logs["double"][:, 0] >= arm.scenario.settle
+        diff, startup = gap[settled].max(), gap[~settled].max()
         stats[run.name] = {p: error_stats(logs[p], arm.scenario.settle) for p in logs}
         med_d, med_f = stats[run.name]["double"]["median_mm"], stats[run.name]["float"]["median_mm"]
-        print(f"{run.name}: max |err_float - err_double| = {diff:.4f} mm, median {med_d:.4f} vs {med_f:.4f} mm")
+        print(f"{run.name}: max |err_float - err_double| = {diff:.4f} mm after {arm.scenario.settle} s "
+              f"({startup:.4f} mm before), median {med_d:.4f} vs {med_f:.4f} mm")
         assert diff < FLOAT_LOOP_ERR_MM, f"{run.name}: float loop departs from double by {diff:.3f} mm"
-        assert abs(med_f - med_d) < FLOAT_LOOP_MEDIAN_REL * med_d
+        assert startup < FLOAT_STARTUP_ERR_MM, f"{run.name}: float start-up departs by {startup:.3f} mm"
+        assert abs(med_f - med_d) < FLOAT_LOOP_MEDIAN_REL * med_d + FLOAT_LOOP_MEDIAN_ABS_MM, \
+            f"{run.name}: median {med_f:.4f} mm in float vs {med_d:.4f} mm in double"
     for key in ("max_mm", "median_mm"):
         f = [stats[r.name]["float"][key] for r in RUNS[:3]]
         assert f[0] > f[1] > f[2], f"float loop loses the paper's ordering of {key}: {f}"

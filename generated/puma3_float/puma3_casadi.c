@@ -5148,10 +5148,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][5]=a34;
   a34=casadi_fabs(a16);
   a34=((a01<a34) ? 1.f : 0.f);
-  a34=(a02&&a34);
+  a34=(((a02!=0.f) && (a34!=0.f)) ? 1.f : 0.f);
   a05=(a05*a16);
   a05=((a00<a05) ? 1.f : 0.f);
-  a34=(a34&&a05);
+  a34=(((a34!=0.f) && (a05!=0.f)) ? 1.f : 0.f);
   a08=((a34!=0.f) ? a08 : 0.f);
   a34=((a34==0.f) ? 1.f : 0.f);
   a34=((a34!=0.f) ? a10 : 0.f);
@@ -5159,10 +5159,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][6]=a08;
   a08=casadi_fabs(a60);
   a08=((a01<a08) ? 1.f : 0.f);
-  a08=(a02&&a08);
+  a08=(((a02!=0.f) && (a08!=0.f)) ? 1.f : 0.f);
   a17=(a17*a60);
   a17=((a00<a17) ? 1.f : 0.f);
-  a08=(a08&&a17);
+  a08=(((a08!=0.f) && (a17!=0.f)) ? 1.f : 0.f);
   a76=((a08!=0.f) ? a76 : 0.f);
   a08=((a08==0.f) ? 1.f : 0.f);
   a08=((a08!=0.f) ? a67 : 0.f);
@@ -5170,10 +5170,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][7]=a76;
   a76=casadi_fabs(a03);
   a01=((a01<a76) ? 1.f : 0.f);
-  a02=(a02&&a01);
+  a02=(((a02!=0.f) && (a01!=0.f)) ? 1.f : 0.f);
   a19=(a19*a03);
   a00=((a00<a19) ? 1.f : 0.f);
-  a02=(a02&&a00);
+  a02=(((a02!=0.f) && (a00!=0.f)) ? 1.f : 0.f);
   a95=((a02!=0.f) ? a95 : 0.f);
   a02=((a02==0.f) ? 1.f : 0.f);
   a02=((a02!=0.f) ? a48 : 0.f);
