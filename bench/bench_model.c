@@ -3,7 +3,7 @@
  *   bench_model [REPEATS] */
 #include <stdio.h>
 #include <stdlib.h>
-#include <time.h>
+#include "timing.h"
 
 #include "model_config.h"
 
@@ -15,16 +15,6 @@ typedef casadi_real real_t;
 static real_t in[NSTATES][MAXIN], out[4][9 * N * N + 16];
 static volatile real_t sink;
 
-static double now_ns(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  const double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
 
 static void call(int which, const real_t *v) {
   static const real_t zero[3] = {0, 0, 0}, mode[3] = {1, 1, 1}, no_limit = 0;
@@ -55,7 +45,7 @@ static double median_ns(int which, int repeats) {
     for (k = 0; k < calls; k++) call(which, in[k % NSTATES]);
     t[r] = (now_ns() - t0) / (double)calls;
   }
-  qsort(t, (size_t)repeats, sizeof t[0], cmp);
+  qsort(t, (size_t)repeats, sizeof t[0], cmp_double);
   return t[repeats / 2];
 }
 

@@ -228,7 +228,7 @@ def scaling(tmp: Path, joints, slices, repeats: int) -> list[dict]:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), trim_blocks=True, lstrip_blocks=True)
     (folder / "bench_scaling.c").write_text(env.get_template("bench_scaling.in.c").render(entries=entries))
     exe = folder / "bench_scaling"
-    subprocess.run(["gcc", *C_FLAGS.split(), "-D_POSIX_C_SOURCE=199309L", "-o", str(exe),
+    subprocess.run(["gcc", *C_FLAGS.split(), "-D_POSIX_C_SOURCE=199309L", f"-I{REPO / 'bench'}", "-o", str(exe),
                     str(folder / "bench_scaling.c"), str(folder / "scaling_casadi.c"), "-lm"], check=True)
     out = subprocess.run([str(exe), str(repeats)], capture_output=True, text=True, check=True).stdout
     times = {(r["n"], r["slices"]): r["ns"] for r in map(json.loads, out.splitlines())}

@@ -1,4 +1,4 @@
-"""Command line: ``python -m codegen generate|run``."""
+"""Command line: ``python -m codegen generate|run|faults|bench|report``."""
 from __future__ import annotations
 
 import argparse
@@ -93,28 +93,29 @@ def _cmd_bench(args) -> int:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m codegen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    g = sub.add_parser("generate", help="generate C for an arm file (default: the built-in PUMA arm)")
-    g.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+
+    def command(name: str, help_text: str):
+        c = sub.add_parser(name, help=help_text)
+        c.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+        return c
+
+    g = command("generate", "generate C for an arm file (default: the built-in PUMA arm)")
     g.add_argument("--out", help="output folder (default: generated/<arm name>[_float])")
     g.add_argument("--precision", choices=("double", "float"), default="double",
                    help="C real type; float uses single-precision literals and libm only")
     g.set_defaults(func=_cmd_generate)
-    r = sub.add_parser("run", help="generate, build, simulate the paper's scenarios, compare, plot")
-    r.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    r = command("run", "generate, build, simulate the paper's scenarios, compare, plot")
     r.add_argument("--results", default="results", help="output folder (default: results)")
     r.set_defaults(func=_cmd_run)
-    f = sub.add_parser("faults", help="closed loop under sensor, payload, friction, saturation, delay faults")
-    f.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    f = command("faults", "closed loop under sensor, payload, friction, saturation, delay faults")
     f.add_argument("--results", default="results", help="output folder (default: results)")
     f.add_argument("--only", help="run one fault case by name")
     f.set_defaults(func=_cmd_faults)
-    b = sub.add_parser("bench", help="per-call times, op counts, closed-loop speed, scaling")
-    b.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    b = command("bench", "per-call times, op counts, closed-loop speed, scaling")
     b.add_argument("--out", default="results/bench.json", help="output (default: results/bench.json)")
     b.add_argument("--quick", action="store_true", help="reduced setting (fewer repeats, small scaling grid)")
     b.set_defaults(func=_cmd_bench)
-    e = sub.add_parser("report", help="Cortex-M4F size, stack, ops, emulated run and static analysis")
-    e.add_argument("arm_file", nargs="?", help="arm description (TOML); default: built-in puma3")
+    e = command("report", "Cortex-M4F size, stack, ops, emulated run and static analysis")
     e.add_argument("--out", default="results/embedded.json", help="report file (default: results/embedded.json)")
     e.add_argument("--vectors", type=_positive_int, default=1000, help="recorded controller calls to compare")
     e.add_argument("--no-analysis", action="store_true", help="skip cppcheck/MISRA and gcc -fanalyzer")

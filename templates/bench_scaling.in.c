@@ -2,7 +2,7 @@
  * n joints and N slices, each called through CasADi's calling convention. Prints JSON lines. */
 #include <stdio.h>
 #include <stdlib.h>
-#include <time.h>
+#include "timing.h"
 
 #include "scaling_casadi.h"
 
@@ -15,16 +15,6 @@ static const entry_t entries[] = {
 };
 static volatile casadi_real sink;
 
-static double now_ns(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  const double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
 
 int main(int argc, char **argv) {
   static casadi_real in[7][16], tau[16];
@@ -52,7 +42,7 @@ int main(int argc, char **argv) {
       t[r] = (now_ns() - t0) / (double)calls;
     }
     sink = tau[0];
-    qsort(t, (size_t)repeats, sizeof t[0], cmp);
+    qsort(t, (size_t)repeats, sizeof t[0], cmp_double);
     printf("{\"n\": %d, \"slices\": %d, \"ns\": %.3f}\n", entries[i].n, entries[i].slices, t[repeats / 2]);
   }
   return 0;

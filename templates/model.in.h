@@ -39,6 +39,7 @@ typedef casadi_real {{ name }}_real;
 #define {{ prefix }}_GENERATOR_VERSION "{{ version }}"
 /* header line of the reference table the closed-loop harness reads (units in brackets) */
 #define {{ prefix }}_REFERENCE_HEADER "{{ reference_header }}"
+{% from "signature.in.jinja" import flat_signature %}
 {% for f in functions %}
 
 /* ---- {{ f.name }}: {{ f.summary }}
@@ -63,14 +64,7 @@ typedef casadi_real {{ name }}_real;
 #define {{ f.macro }}_{{ p.name|upper }}_SIZE {{ p.numel }}
 {% endfor %}
 int {{ f.name }}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int {{ f.name }}_eval(
-{% for p in f.inputs %}
-    const casadi_real {{ p.name }}[{{ p.numel }}],
-{% endfor %}
-{% for p in f.outputs %}
-    casadi_real {{ p.name }}[{{ p.numel }}],
-{% endfor %}
-    casadi_real w[]);
+{{ flat_signature(f) }};
 {% endfor %}
 
 #ifdef __cplusplus

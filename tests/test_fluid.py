@@ -34,33 +34,29 @@ def spin_torque(arm, omega):
     return float(codegen.inverse_dynamics(arm)(q=[0.3], qd=[omega], qdd=[0])["tau"])
 
 
-def test_quadratic_drag_converges_to_closed_form_at_second_order():
-    """Quadratic regime everywhere (threshold ~0): tau -> 1/2 rho Cd (2r) |w| w l^4 / 4."""
-    omega, cd = -2.0, 1.1
-    exact = 0.5 * RHO * cd * 2 * R * abs(omega) * omega * L ** 4 / 4
-    errors = []
-    for n in (2, 4, 8, 16, 32):
-        tau = spin_torque(rod(n, re_threshold=1e-9), omega)
-        errors.append(abs(tau - exact) / abs(exact))
-        # midpoint sum of s^3: exactly l^4/4 (1 - 1/(2 N^2))
-        assert abs(tau - exact * (1 - 0.5 / n ** 2)) < CLOSED_FORM_TOL * abs(exact), f"N={n}: tau={tau}"
-    order = -np.polyfit(np.log([2, 4, 8, 16, 32]), np.log(errors), 1)[0]
-    print(f"quadratic drag: relative errors {['%.2e' % e for e in errors]}, order {order:.3f}")
-    assert 1.95 < order < 2.05, f"quadratic drag convergence order {order:.3f}, expected 2"
+# regime -> (omega, rod options, closed form, midpoint factor 1 - c / N^2)
+REGIMES = {
+    # quadratic everywhere (threshold ~0): tau -> 1/2 rho Cd (2r) |w| w l^4 / 4; midpoint sum of s^3
+    "quadratic": (-2.0, dict(re_threshold=1e-9), lambda w: 0.5 * RHO * 1.1 * 2 * R * abs(w) * w * L ** 4 / 4, 0.5),
+    # linear everywhere (threshold huge): tau -> k eta w l^3 / 3; midpoint sum of s^2
+    "linear": (0.7, dict(re_threshold=1e12, fluid=dict(k_transverse=550.0)),
+               lambda w: 550.0 * ETA * w * L ** 3 / 3, 0.25),
+}
 
 
-def test_linear_drag_converges_to_closed_form_at_second_order():
-    """Linear regime everywhere (threshold huge): tau -> k eta w l^3 / 3."""
-    omega, k = 0.7, 550.0
-    exact = k * ETA * omega * L ** 3 / 3
+@pytest.mark.parametrize("regime", REGIMES)
+def test_drag_converges_to_closed_form_at_second_order(regime):
+    omega, options, closed_form, c = REGIMES[regime]
+    exact = closed_form(omega)
+    sizes = (2, 4, 8, 16, 32)
     errors = []
-    for n in (2, 4, 8, 16, 32):
-        tau = spin_torque(rod(n, re_threshold=1e12, fluid=dict(k_transverse=k)), omega)
+    for n in sizes:
+        tau = spin_torque(rod(n, **options), omega)
         errors.append(abs(tau - exact) / abs(exact))
-        assert abs(tau - exact * (1 - 0.25 / n ** 2)) < CLOSED_FORM_TOL * abs(exact), f"N={n}: tau={tau}"
-    order = -np.polyfit(np.log([2, 4, 8, 16, 32]), np.log(errors), 1)[0]
-    print(f"linear drag: relative errors {['%.2e' % e for e in errors]}, order {order:.3f}")
-    assert 1.95 < order < 2.05, f"linear drag convergence order {order:.3f}, expected 2"
+        assert abs(tau - exact * (1 - c / n ** 2)) < CLOSED_FORM_TOL * abs(exact), f"{regime}, N={n}: tau={tau}"
+    order = -np.polyfit(np.log(sizes), np.log(errors), 1)[0]
+    print(f"{regime} drag: relative errors {['%.2e' % e for e in errors]}, order {order:.3f}")
+    assert 1.95 < order < 2.05, f"{regime} drag convergence order {order:.3f}, expected 2"
 
 
 def test_drag_opposes_motion_and_grows_with_speed():

@@ -37,6 +37,17 @@ def test_short_scenario_is_current():
     assert f"arm_sha256 = {codegen.export.arm_hash(arm)}" in text
 
 
+def _edited_reference(tmp_path, row, column, value):
+    """The short reference with one cell (0-based row of the file, 0-based column) replaced."""
+    lines = SHORT_REF.read_text().splitlines()
+    cells = lines[row].split(",")
+    cells[column] = value
+    lines[row] = ",".join(cells)
+    ref = tmp_path / "ref.csv"
+    ref.write_text("\n".join(lines) + "\n")
+    return ref
+
+
 def _refused(proc, out, *fragments):
     assert proc.returncode == 2, f"exit {proc.returncode}: {proc.stderr}"
     for f in fragments:
@@ -59,22 +70,14 @@ def test_wrong_column_count(harness, tmp_path):
 
 
 def test_nan_in_reference(harness, tmp_path):
-    lines = SHORT_REF.read_text().splitlines()
-    cells = lines[9].split(",")
-    cells[4] = "nan"
-    lines[9] = ",".join(cells)
-    ref = tmp_path / "ref.csv"
-    ref.write_text("\n".join(lines) + "\n")
+    ref = _edited_reference(tmp_path, 9, 4, "nan")
     out = tmp_path / "out.csv"
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 10, column 5", "not a finite number")
 
 
 @pytest.mark.parametrize("header", ["t[ms]", "time[s]"])
 def test_wrong_header_or_units(harness, tmp_path, header):
-    lines = SHORT_REF.read_text().splitlines()
-    lines[0] = header + "," + lines[0].split(",", 1)[1]
-    ref = tmp_path / "ref.csv"
-    ref.write_text("\n".join(lines) + "\n")
+    ref = _edited_reference(tmp_path, 0, 0, header)
     out = tmp_path / "out.csv"
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 1", "expected the header 't[s],q_d0[rad]")
 
@@ -89,23 +92,13 @@ def test_truncated_reference(harness, tmp_path):
 
 
 def test_inf_in_reference(harness, tmp_path):
-    lines = SHORT_REF.read_text().splitlines()
-    cells = lines[3].split(",")
-    cells[7] = "inf"
-    lines[3] = ",".join(cells)
-    ref = tmp_path / "ref.csv"
-    ref.write_text("\n".join(lines) + "\n")
+    ref = _edited_reference(tmp_path, 3, 7, "inf")
     out = tmp_path / "out.csv"
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 4, column 8", "not a finite number")
 
 
 def test_time_column_off_the_control_period(harness, tmp_path):
-    lines = SHORT_REF.read_text().splitlines()
-    cells = lines[20].split(",")
-    cells[0] = "0.5"
-    lines[20] = ",".join(cells)
-    ref = tmp_path / "ref.csv"
-    ref.write_text("\n".join(lines) + "\n")
+    ref = _edited_reference(tmp_path, 20, 0, "0.5")
     out = tmp_path / "out.csv"
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 21", "expected 0.0019")
 
