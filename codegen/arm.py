@@ -193,7 +193,7 @@ def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
     links = []
     for i, (tab, row) in enumerate(zip(rows, dh)):
         alpha, a = _modified_offsets(dh, i, convention)
-        links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab, dh, i, convention))
+        links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab))
     tool = tuple(float(x) for x in (frames[-1] @ np.array([*tool_std, 1.0]))[:3])
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
     return Arm(name, tuple(links), gravity, slices, tool, fluid, controller, scenario, source, digest)
@@ -231,7 +231,7 @@ def _std_to_modified(dh) -> list[np.ndarray]:
     return [_trans_x(row["a"]) @ _rot_x4(row["alpha"]) for row in dh]
 
 
-def _link(t, row, alpha, a, frame, fluid, drive_tab, dh, i, convention) -> Link:
+def _link(t, row, alpha, a, frame, fluid, drive_tab) -> Link:
     rot = frame[:3, :3]
 
     def point(v):
@@ -257,14 +257,14 @@ def _link(t, row, alpha, a, frame, fluid, drive_tab, dh, i, convention) -> Link:
     centroid = tuple(o + 0.5 * length * e for o, e in zip(origin, axis))
     cob = point(t.vector("cob")) if t.has("cob") else centroid
     volume = t.number("volume", math.pi * radius ** 2 * length, lo=0.0, unit="m^3")
-    lf = _link_fluid(t.table("fluid", {}), fluid, radius, length, np.array(axis), com, direction, tensor, point)
+    lf = _link_fluid(t.table("fluid", {}), fluid, radius, length, np.array(axis), com, tensor, point)
     drive = _drive(Table({**drive_tab, **t.table("drive", {}).data}, f"{t.path}.drive", t.source))
     t.done()
     return Link(row["joint"], alpha, a, row["d"], row["theta"], mass, com, tensor(inertia), radius,
                 length, origin, axis, cob, volume, lf, drive)
 
 
-def _link_fluid(t, fluid, r, l, e_l, com, direction, tensor, point) -> LinkFluid:
+def _link_fluid(t, fluid, r, l, e_l, com, tensor, point) -> LinkFluid:
     rho = fluid.density if fluid else 0.0
     cd_t = t.number("cd_transverse", 1.1, lo=0.0)
     cd_a = t.number("cd_axial", 0.85, lo=0.0)
@@ -282,6 +282,9 @@ def _link_fluid(t, fluid, r, l, e_l, com, direction, tensor, point) -> LinkFluid
     for key, m in (("added_mass", added_mass), ("added_inertia", added_inertia)):
         if t.has(key):
             _check_psd(t, key, m)
+            if fluid is not None and fluid.density == 0.0 and np.abs(np.array(m)).max() > 0:
+                raise t.fail(key, "no added mass when fluid.density = 0 (no fluid): remove it or set a density",
+                             [list(r) for r in m])
     centre = point(t.vector("added_mass_centre")) if t.has("added_mass_centre") else com
     k_a = t.number("k_a", 0.0, unit="s")
     t.done()

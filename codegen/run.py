@@ -3,10 +3,8 @@ compare them step by step, and write results/ (CSVs, figure1.png, summary.json).
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path

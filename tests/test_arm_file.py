@@ -1,5 +1,4 @@
 """Arm files: the default loads into immutable values; each malformed case gets one clear message."""
-import copy
 import dataclasses
 import subprocess
 import sys
@@ -9,7 +8,7 @@ import pytest
 import tomllib
 
 import codegen
-from codegen.arm import ArmFileError, arm_from_dict, load_arm
+from codegen.arm import ArmFileError, load_arm
 
 from arms import default_dict
 
@@ -43,7 +42,7 @@ def _toml(d: dict) -> str:
             else:
                 lines.append(f"{k} = {val(v)}")
         for k, v in sub:
-            lines.append(f"{head.strip('[]')}.{k} = {{ " + ", ".join(f"{a} = {val(b)}" for a, b in v.items()) + " }")
+            lines.append(f"{k} = {{ " + ", ".join(f"{a} = {val(b)}" for a, b in v.items()) + " }")
     return "\n".join(lines) + "\n"
 
 
@@ -55,6 +54,7 @@ def _write(tmp_path, d):
 
 def test_toml_writer_round_trips():
     d = default_dict()
+    d["link"][1]["fluid"] = {"added_mass": 2.0, "cd_axial": 0.9}
     assert tomllib.loads(_toml(d)) == d
 
 
@@ -104,6 +104,8 @@ BAD = {
     "bad name": (lambda d: d.update(name="PUMA 560"), r"'name': expected a lower-case C identifier"),
     "negative drive inertia": (lambda d: d["drive"].update(J=-1e-4), r"'drive\.J': expected a number > 0"),
     "zero axis": (lambda d: d["link"][2].update(axis=[0, 0, 0]), r"'link\[2\]\.axis': expected a non-zero"),
+    "added mass without fluid": (lambda d: (d["fluid"].update(density=0.0), d["link"][1].update(fluid={"added_mass": 2.0})),
+                                 r"'link\[1\]\.fluid\.added_mass': expected no added mass when fluid.density = 0"),
 }
 
 

@@ -1,8 +1,6 @@
 """Generated C: strict compile, loaded back, agrees with in-process CasADi; generated/ not stale."""
 import ctypes
 import subprocess
-import sys
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
