@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -124,9 +125,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from .embedded import ToolMissing
+    from .trajectory import TrajectoryError
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ArmFileError, UsageError) as exc:
+    except (ArmFileError, UsageError, TrajectoryError, ToolMissing) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except (RuntimeError, subprocess.CalledProcessError) as exc:   # a build or a run that failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1

@@ -21,11 +21,11 @@ FAULT_RUN = RUNS[3]     # the extended SACD + observers
 
 def run_faults(arm: Arm, results: Path, cases: tuple[FaultCase, ...] = FAULT_CASES) -> dict:
     start = time.monotonic()
+    ref = reference(arm)              # first: an unreachable path writes nothing
     results.mkdir(parents=True, exist_ok=True)
     model = results / "generated" / arm.name
     write(render(arm, all_exports(arm)), model)
     exe = build_harness(model.resolve(), arm.name, (results / "build").resolve())
-    ref = reference(arm)
     write_reference(results / "reference.csv", arm, ref)
     x0 = initial_plant_state(arm, ref)
     fns = LoopFunctions.of(arm)

@@ -100,6 +100,8 @@ def print_table(summary: dict) -> None:
 def main_job(arm_file: str | None, results: Path, runs: tuple[Run, ...] = RUNS) -> int:
     start = time.monotonic()
     arm = _load(arm_file)
+    progress("inverse kinematics of the reference path", start)
+    ref = reference(arm)              # before anything is written: an unreachable path writes nothing
     results = Path(results)
     results.mkdir(parents=True, exist_ok=True)
     model_dir = results / "generated" / arm.name
@@ -107,8 +109,6 @@ def main_job(arm_file: str | None, results: Path, runs: tuple[Run, ...] = RUNS) 
     write(render(arm, all_exports(arm)), model_dir)
     progress("building the C harness (CMake)", start)
     exe = build_harness(model_dir.resolve(), arm.name, (results / "build").resolve())
-    progress("inverse kinematics of the reference path", start)
-    ref = reference(arm)
     ref_csv = results / "reference.csv"
     write_reference(ref_csv, arm, ref)
     x0 = initial_plant_state(arm, ref)

@@ -116,6 +116,15 @@ def test_run_with_bad_arm_writes_nothing(tmp_path):
     assert not results.exists()
 
 
+def test_run_with_unreachable_path_is_refused_clearly(tmp_path):
+    arm = tmp_path / "far.toml"
+    arm.write_text((REPO / "codegen" / "arms" / "puma3.toml").read_text().replace("offset = 0.5 ", "offset = 5.0 "))
+    proc = _cli("run", str(arm), "--results", str(tmp_path / "results"))
+    assert proc.returncode == 2, proc.stderr
+    assert "out of" in proc.stderr and "reach" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "results").exists(), "nothing is written for a refused run"
+
+
 def test_header_records_generator_version_and_arm_hash():
     header = (REPO / "generated" / "puma3" / "puma3.h").read_text()
     assert f'PUMA3_ARM_SHA256 "{arm_hash(codegen.default_arm())}"' in header
