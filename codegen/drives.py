@@ -29,8 +29,6 @@ from .arm import Arm, scaled_fluid
 from .dynamics import mass_and_bias
 from .rnea import forward_kinematics, rnea
 
-STATE_FIELDS = ("x2_hat", "d_f", "integral")   # controller state per joint, in this order
-MODE_FIELDS = ("sacd", "observer", "extended")  # controller mode flags (0 or 1)
 
 
 def drive_param(arm: Arm, key: str) -> ca.DM:

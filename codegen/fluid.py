@@ -26,6 +26,11 @@ def buoyancy_wrench(fluid: Fluid, link: Link, g):
     return f, ca.cross(ca.DM(link.cob), f)
 
 
+def point_acceleration(m, r):
+    """Acceleration of a point r fixed in the link (motion m): a + dw x r + w x (w x r)."""
+    return m.a + ca.cross(m.dw, r) + ca.cross(m.w, ca.cross(m.w, r))
+
+
 def added_mass_wrench(link: Link, m):
     """Entrained fluid: mass matrix M_a at r_p = centre + K_A v_A, inertia T (paper's Pi_m, T_i).
 
@@ -35,8 +40,7 @@ def added_mass_wrench(link: Link, m):
     if lf.k_a != 0.0:
         v_a = m.v + ca.cross(m.w, ca.DM(link.com))
         r_p = r_p + lf.k_a * v_a
-    a_p = m.a + ca.cross(m.dw, r_p) + ca.cross(m.w, ca.cross(m.w, r_p))
-    f = ca.mtimes(ca.DM(lf.added_mass), a_p)
+    f = ca.mtimes(ca.DM(lf.added_mass), point_acceleration(m, r_p))
     t = ca.DM(lf.added_inertia)
     n = ca.cross(r_p, f) + ca.mtimes(t, m.dw) + ca.cross(m.w, ca.mtimes(t, m.w))
     return f, n

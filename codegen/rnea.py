@@ -82,11 +82,6 @@ def forward_pass(arm: Arm, q, qd, qdd, base: Base, gravity):
     return motions, rots, origins
 
 
-def point_acceleration(m: LinkMotion, r):
-    """Acceleration of a point r fixed in the link: a + dw x r + w x (w x r)."""
-    return m.a + ca.cross(m.dw, r) + ca.cross(m.w, ca.cross(m.w, r))
-
-
 def rigid_wrench(link: Link, m: LinkMotion):
     """Force and moment (about origin i) the joint supplies to move the link's own mass and hold
     its weight. With the first moment h = m c and the inertia about the origin
