@@ -69,10 +69,12 @@ def test_wrong_column_count(harness, tmp_path):
     _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 6", "expected 13 columns, got 12")
 
 
-def test_nan_in_reference(harness, tmp_path):
-    ref = _edited_reference(tmp_path, 9, 4, "nan")
+@pytest.mark.parametrize("row,column,value", [(9, 4, "nan"), (3, 7, "inf"), (12, 1, "-inf"), (7, 2, "1.5e")])
+def test_non_finite_or_bad_number_in_reference(harness, tmp_path, row, column, value):
+    ref = _edited_reference(tmp_path, row, column, value)
     out = tmp_path / "out.csv"
-    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 10, column 5", "not a finite number")
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, f"line {row + 1}, column {column + 1}",
+             "not a finite number")
 
 
 @pytest.mark.parametrize("header", ["t[ms]", "time[s]"])
@@ -89,12 +91,6 @@ def test_truncated_reference(harness, tmp_path):
     out = tmp_path / "out.csv"
     proc = _run(harness, ref, SHORT_SCENARIO, out)
     _refused(proc, out, "ref.csv line")
-
-
-def test_inf_in_reference(harness, tmp_path):
-    ref = _edited_reference(tmp_path, 3, 7, "inf")
-    out = tmp_path / "out.csv"
-    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 4, column 8", "not a finite number")
 
 
 def test_time_column_off_the_control_period(harness, tmp_path):
