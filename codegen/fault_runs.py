@@ -11,7 +11,7 @@ from .arm import Arm
 from .catalog import all_exports
 from .export import render, write
 from .faults import FAULT_CASES, FaultCase
-from .harness_io import read_log, write_reference, write_scenario
+from .harness_io import read_log, read_reference, write_reference, write_scenario
 from .run import build_harness, error_stats, first_difference, run_harness
 from .simulate import RUNS, LoopFunctions, initial_plant_state, log_columns, simulate
 from .trajectory import reference
@@ -27,6 +27,7 @@ def run_faults(arm: Arm, results: Path, cases: tuple[FaultCase, ...] = FAULT_CAS
     write(render(arm, all_exports(arm)), model)
     exe = build_harness(model.resolve(), arm.name, (results / "build").resolve())
     write_reference(results / "reference.csv", arm, ref)
+    ref = read_reference(results / "reference.csv")   # the table both sides read
     x0 = initial_plant_state(arm, ref)
     fns = LoopFunctions.of(arm)
     table = {}

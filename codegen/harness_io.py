@@ -35,6 +35,14 @@ def write_reference(path: Path, arm: Arm, ref: Reference) -> None:
     _atomic_write(Path(path), ",".join(reference_columns(arm)) + "\n" + rows + "\n")
 
 
+def read_reference(path: Path) -> Reference:
+    """The reference table as the C harness reads it (header line, then 17-digit rows)."""
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    n = (data.shape[1] - 4) // 3
+    return Reference(data[:, 0], data[:, 1:1 + n], data[:, 1 + n:1 + 2 * n], data[:, 1 + 2 * n:1 + 3 * n],
+                     data[:, 1 + 3 * n:])
+
+
 def scenario_text(arm: Arm, run: Run, x0: np.ndarray, faults: Faults = NONE) -> str:
     sc, c = arm.scenario, arm.controller
     faults = replace(faults, voltage_limit=voltage_limit(arm, faults))

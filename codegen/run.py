@@ -14,7 +14,7 @@ import numpy as np
 from .catalog import all_exports
 from .cli import REPO, UsageError, _load
 from .export import render, write
-from .harness_io import read_log, write_log, write_reference, write_scenario
+from .harness_io import read_log, read_reference, write_log, write_reference, write_scenario
 from .simulate import RUNS, LoopFunctions, Run, initial_plant_state, log_columns, simulate
 from .trajectory import reference
 
@@ -111,6 +111,7 @@ def main_job(arm_file: str | None, results: Path, runs: tuple[Run, ...] = RUNS) 
     exe = build_harness(model_dir.resolve(), arm.name, (results / "build").resolve())
     ref_csv = results / "reference.csv"
     write_reference(ref_csv, arm, ref)
+    ref = read_reference(ref_csv)     # the Python reference reads the same table as the harness
     x0 = initial_plant_state(arm, ref)
     for run in runs:
         write_scenario(results / f"{run.name}.scenario", arm, run, x0)

@@ -58,3 +58,16 @@ def test_outputs_written(results):
     before = np.abs(p_hat[(t > 1.5) & (t < 2.0)]).mean()
     after = np.abs(p_hat[(t > 2.1) & (t < 2.3)]).mean()
     assert after > before, f"|P_hat| before the friction step {before:.4f}, after {after:.4f} N m"
+
+
+def test_reference_table_round_trips_exactly(tmp_path):
+    """Both sides read the same table; 17 significant digits make the text exact."""
+    import codegen
+    from codegen.harness_io import read_reference, write_reference
+    from codegen.trajectory import reference
+    arm = codegen.default_arm()
+    ref = reference(arm)
+    write_reference(tmp_path / "ref.csv", arm, ref)
+    back = read_reference(tmp_path / "ref.csv")
+    for name in ("t", "q", "qd", "qdd", "p"):
+        assert np.array_equal(getattr(ref, name), getattr(back, name)), f"{name} changed in the CSV round trip"
