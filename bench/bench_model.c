@@ -13,18 +13,20 @@
 
 typedef casadi_real real_t;
 static real_t in[NSTATES][MAXIN], out[4][9 * N * N + 16];
+static real_t w_rnea[MODEL_RNEA_WORK_SIZE], w_mass[MODEL_MASS_WORK_SIZE], w_fd[MODEL_FD_WORK_SIZE];
+static real_t w_ctrl[MODEL_CONTROLLER_WORK_SIZE];
 static volatile real_t sink;
 
 
 static void call(int which, const real_t *v) {
   static const real_t zero[3] = {0, 0, 0}, mode[3] = {1, 1, 1}, no_limit = 0;
   switch (which) {
-    case 0: (void)MODEL_RNEA(v, v + N, v + 2 * N, zero, zero, zero, zero, out[0], NULL); break;
-    case 1: (void)MODEL_MASS(v, v + N, zero, zero, zero, zero, out[1], NULL); break;
-    case 2: (void)MODEL_FD(v, v + N, v + 2 * N, zero, zero, zero, zero, out[2], NULL); break;
+    case 0: (void)MODEL_RNEA(v, v + N, v + 2 * N, zero, zero, zero, zero, out[0], w_rnea); break;
+    case 1: (void)MODEL_MASS(v, v + N, zero, zero, zero, zero, out[1], w_mass); break;
+    case 2: (void)MODEL_FD(v, v + N, v + 2 * N, zero, zero, zero, zero, out[2], w_fd); break;
     default:
       (void)MODEL_CONTROLLER(v, v + N, v + 2 * N, v + 3 * N, v + 4 * N, v + 5 * N, v + 6 * N, mode, &no_limit,
-                             out[3], out[3] + N, out[3] + 4 * N, out[3] + 5 * N, NULL);
+                             out[3], out[3] + N, out[3] + 4 * N, out[3] + 5 * N, w_ctrl);
   }
   sink = out[which < 3 ? which : 3][0];
 }

@@ -93,8 +93,8 @@ static long load_reference(reference_t *ref, const char *path, double period, ch
 int main(int argc, char **argv) {
   static scenario_t sc;
   static reference_t ref;
-  static real_t w_ctrl[MODEL_CONTROLLER_SZ_W + 1], w_plant[MODEL_PLANT_SZ_W + 1], w_grip[MODEL_GRIPPER_SZ_W + 1];
-  static real_t w_meas[MODEL_MEASURE_SZ_W + 1];
+  static real_t w_ctrl[MODEL_CONTROLLER_WORK_SIZE], w_plant[MODEL_PLANT_WORK_SIZE], w_grip[MODEL_GRIPPER_WORK_SIZE];
+  static real_t w_meas[MODEL_MEASURE_WORK_SIZE];
   char err[HARNESS_ERR], tmp[4096];
   double log[NCOLS], t_start, t_loop;
   long rows;

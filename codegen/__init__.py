@@ -1,11 +1,17 @@
 """Code generator for the controller of an underwater manipulator.
 
-Pipeline: arm description (``arm``) -> symbolic model (``rnea``, ``fluid``, ``dynamics``,
-``drives``) -> export (``export``) -> C (``generated/``) -> harness (``c_harness/``).
+Pipeline, one subpackage per stage: ``description`` (arm file -> frozen values) -> ``model``
+(CasADi: RNEA, fluid, dynamics, drive laws, plant) -> ``export`` (C files) -> ``simulation``
+(trajectory, closed loop, C harness) -> ``embedded`` / ``perf`` (target costs, benchmarks);
+``commands`` is the command line on top of them all.
 """
-from .arm import Arm, ArmFileError, default_arm, load_arm, without_fluid
-from .dynamics import bias, forward_dynamics, gripper_position, inverse_dynamics, mass_matrix
+from .version import __version__
+from .description.model import Arm, without_fluid
+from .description.reader import default_arm, default_setup, load_arm, load_setup
+from .description.schema import ArmFileError
+from .description.settings import Controller, Scenario, Setup
+from .model.dynamics import bias, forward_dynamics, gripper_position, inverse_dynamics, mass_matrix
 
-__version__ = "0.1.0"
-__all__ = ["Arm", "ArmFileError", "default_arm", "load_arm", "without_fluid", "inverse_dynamics",
-           "mass_matrix", "bias", "forward_dynamics", "gripper_position", "__version__"]
+__all__ = ["Arm", "ArmFileError", "Controller", "Scenario", "Setup", "default_arm", "default_setup", "load_arm",
+           "load_setup", "without_fluid", "inverse_dynamics", "mass_matrix", "bias", "forward_dynamics",
+           "gripper_position", "__version__"]

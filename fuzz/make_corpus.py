@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 import codegen
-from codegen.fluid import threshold_speed
-from codegen.simulate import RUNS, LoopFunctions, simulate
-from codegen.trajectory import reference
+from codegen.model.fluid import threshold_speed
+from codegen.simulation.closed_loop import RUNS, LoopFunctions, simulate
+from codegen.simulation.trajectory import reference
 
 HERE = Path(__file__).resolve().parent
 
@@ -22,8 +22,8 @@ def _write(folder: Path, name: str, values) -> None:
 
 
 def main():
-    arm = codegen.default_arm()
-    n = arm.n
+    setup = codegen.default_setup()
+    arm, n = setup.arm, setup.arm.n
     rnea, ctrl = HERE / "corpus" / "rnea", HERE / "corpus" / "controller"
     rng = np.random.default_rng(0)
     _write(rnea, "rest", np.zeros(3 * n + 12))
@@ -38,7 +38,7 @@ def main():
         _write(rnea, f"threshold_axial_{i}", [*np.zeros(n), *np.zeros(n), *np.zeros(n), v_axial, 0, 0, *np.zeros(9)])
     _write(rnea, "subnormal_negzero", [5e-324, -0.0, 2.2250738585072014e-308] * (n + 4))
     _write(rnea, "huge", [1e300, -1e300, 1e308] * (n + 4))
-    ref = reference(arm)
+    ref = reference(setup)
     picks = set(range(0, len(ref.t), len(ref.t) // 6))
     seen = []
 
@@ -46,7 +46,7 @@ def main():
         if k in picks:
             seen.append(np.concatenate([np.ravel(v) for v in inputs]))
 
-    simulate(arm, ref, RUNS[3], LoopFunctions.of(arm), recorder)
+    simulate(setup, ref, RUNS[3], LoopFunctions.of(setup), recorder)
     for k, v in enumerate(seen):
         _write(ctrl, f"closed_loop_{k}", v)
     _write(ctrl, "rest", np.zeros(9 * n + 4))

@@ -7,15 +7,21 @@
  *
  * Units are SI: rad (revolute) or m (prismatic) joint positions, rad/s, rad/s^2, N m or N,
  * V, A. Vectors are contiguous arrays; matrices are column-major. Nothing here allocates,
- * and nothing depends on more than <math.h>. Real type: {{ real }}.
+ * nothing keeps state between calls (state lives in the caller's arrays), and nothing depends
+ * on more than <math.h>. Real type: {{ real }}.
  *
  * Each function NAME comes in two forms:
- *   NAME(arg, res, iw, w, mem)       CasADi's calling convention (arg/res: pointer arrays of
- *                                    NAME_SZ_ARG / NAME_SZ_RES entries; iw: NAME_SZ_IW ints;
- *                                    w: NAME_SZ_W reals; mem: 0). A null res entry skips it.
- *   NAME_eval(inputs..., outputs..., w) flat form: one pointer per input and output, in the
- *                                    order listed, and a caller-owned work array of
- *                                    NAME_SZ_W reals. Returns 0 on success.
+ *   NAME_eval(inputs..., outputs..., w)  flat form: one pointer per input and output, in the
+ *       order listed, and a caller-owned work array of NAME_WORK_SIZE reals, e.g.
+ *         static {{ name }}_real w[{{ prefix }}_CONTROLLER_STEP_WORK_SIZE];
+ *       Outputs may alias inputs (each output is written only after every input was read),
+ *       so a state can be updated in place. Outputs must not alias each other. Returns 0.
+ *   NAME(arg, res, iw, w, mem)           CasADi's calling convention (arg/res: pointer arrays of
+ *       NAME_SZ_ARG / NAME_SZ_RES entries; iw: NAME_SZ_IW ints; w: NAME_SZ_W reals; mem: 0).
+ *       A null res entry skips that output. Outputs must NOT alias inputs in this form.
+ *       NAME_SZ_* may be 0: size arrays for this form with NAME_SZ_* + 1.
+ *
+ * Builds warning-free with {{ strict_flags }} (C99).
  */
 #ifndef {{ guard }}
 #define {{ guard }}
@@ -37,6 +43,27 @@ typedef casadi_real {{ name }}_real;
 #define {{ prefix }}_REAL_IS_DOUBLE {{ real_is_double }}
 #define {{ prefix }}_ARM_SHA256 "{{ arm_sha256 }}"
 #define {{ prefix }}_GENERATOR_VERSION "{{ version }}"
+
+/* Joints (index: type, position / velocity units, effort unit):
+{% for j in joints %}
+ *   {{ j.index }}: {{ "%-9s"|format(j.joint) }} q [{{ j.position }}], qd [{{ j.velocity }}], tau [{{ j.effort }}]
+{% endfor %}
+ * Array initialiser, 1 where the joint is prismatic: */
+#define {{ prefix }}_JOINT_IS_PRISMATIC { {% for j in joints %}{{ j.prismatic }}{{ ", " if not loop.last }}{% endfor %} }
+
+/* Control period, s: call {{ name }}_controller_step once per period (the gains, the observer and
+ * its filter are discretised for this period; regenerate for another). */
+#define {{ prefix }}_CONTROL_PERIOD {{ control_period }}
+{% if control_period_ns is not none %}
+#define {{ prefix }}_CONTROL_PERIOD_NS {{ control_period_ns }}L
+{% endif %}
+
+/* controller_step's mode input (sacd, observer, extended), array initialisers. Only these four
+ * combinations are meaningful; entries are 0 or 1. */
+{% for m in modes %}
+#define {{ prefix }}_MODE_{{ m.name }} { {{ m.initialiser }} }
+{% endfor %}
+
 /* header line of the reference table the closed-loop harness reads (units in brackets) */
 #define {{ prefix }}_REFERENCE_HEADER "{{ reference_header }}"
 {% from "signature.in.jinja" import flat_signature %}
@@ -53,6 +80,7 @@ typedef casadi_real {{ name }}_real;
 {% endfor %}
  * cost: {{ f.n_instructions }} CasADi instructions; {{ f.n_locals }} {{ real }} locals on the stack
  */
+#define {{ f.macro }}_WORK_SIZE {{ f.work_size }}
 #define {{ f.macro }}_SZ_ARG {{ f.sz_arg }}
 #define {{ f.macro }}_SZ_RES {{ f.sz_res }}
 #define {{ f.macro }}_SZ_IW {{ f.sz_iw }}

@@ -7,7 +7,7 @@ import tomllib
 
 import numpy as np
 
-from codegen.arm import DEFAULT_ARM
+from codegen.paths import DEFAULT_ARM
 
 HALF_PI = math.pi / 2
 

@@ -8,7 +8,7 @@ import pytest
 import tomllib
 
 import codegen
-from codegen.arm import ArmFileError, load_arm
+from codegen import ArmFileError, load_arm
 
 from arms import default_dict
 

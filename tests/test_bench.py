@@ -4,9 +4,7 @@ import json
 import subprocess
 import sys
 
-from codegen.cli import REPO
-
-from tools import require_tools
+from tools import REPO, require_tools
 
 
 def _positive_numbers(obj, path="bench"):
@@ -22,11 +20,10 @@ def _positive_numbers(obj, path="bench"):
 
 def test_bench_quick(tmp_path):
     require_tools("cmake", "gcc")
-    out = tmp_path / "bench.json"
-    proc = subprocess.run([sys.executable, "-m", "codegen", "bench", "--quick", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "codegen", "bench", "--quick", "--out", str(tmp_path)],
                           capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
-    r = json.loads(out.read_text())
+    r = json.loads((tmp_path / "bench.json").read_text())
     for section in ("per_call_ns", "pinocchio", "op_counts", "closed_loop", "generation", "scaling"):
         assert r[section], f"bench.json lacks {section}"
     for fn in ("rnea", "mass_matrix", "forward_dynamics", "controller_step"):
@@ -37,4 +34,6 @@ def test_bench_quick(tmp_path):
     bad = [(p, v) for p, v in _positive_numbers(r) if v <= 0 and not p.endswith(skip)
            and ".rigid_ops." not in p and ".underwater_ops." not in p and not p.endswith("quick")]
     assert not bad, f"non-positive figures: {bad[:10]}"
-    assert (tmp_path / "scaling_quick.png").exists()
+    assert (tmp_path / "scaling.png").stat().st_size > 10_000
+    stages = [l for l in proc.stdout.splitlines() if l.startswith("[")]
+    assert len(stages) >= 5, f"bench should report its stages as it goes:\n{proc.stdout}"

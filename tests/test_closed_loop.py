@@ -1,22 +1,54 @@
-"""The main job end to end: C harness vs Python reference step by step, and the paper's ordering."""
+"""The main job end to end, run as a user runs it (``python -m codegen run`` in the checkout, default
+output folder): C harness vs Python reference step by step, the paper's ordering, and a clean
+``git status`` afterwards."""
 import json
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from codegen.harness_io import read_log
-from codegen.run import first_difference, main_job
-from codegen.simulate import RUNS
+from codegen.simulation.closed_loop import RUNS
+from codegen.simulation.compare import first_difference
+from codegen.simulation.harness_io import read_log
+
+from tools import REPO
 
 C_VS_PY_TOL = 1e-9        # rad, joint angles, every step of every run
 SUB_MM = 1.0              # mm, median error of the extended SACD + observers
 
 
+def git_status() -> set[str]:
+    proc = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain"], capture_output=True, text=True)
+    return set(proc.stdout.splitlines()) if proc.returncode == 0 else set()
+
+
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
-    out = tmp_path_factory.mktemp("results")
-    assert main_job(None, out) == 0
-    return out
+def main_job_run():
+    before = git_status()
+    proc = subprocess.run([sys.executable, "-m", "codegen", "run"], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc, before, git_status()
+
+
+@pytest.fixture(scope="module")
+def results(main_job_run):
+    return REPO / "results"
+
+
+def test_main_job_leaves_git_status_clean(main_job_run):
+    """Everything the main job writes goes to results/, which git ignores (CI: status empty before and after)."""
+    if shutil.which("git") is None or not (REPO / ".git").exists():
+        pytest.skip("not a git checkout")
+    _, before, after = main_job_run
+    assert after == before, f"the main job changed git status: {sorted(after - before)}"
+
+
+def test_main_job_reports_progress(main_job_run):
+    proc = main_job_run[0]
+    stages = [l for l in proc.stdout.splitlines() if l.startswith("[") and " s] " in l]
+    assert len(stages) >= 5, f"the main job should print its stages with elapsed time:\n{proc.stdout}"
 
 
 @pytest.mark.parametrize("run", [r.name for r in RUNS])
@@ -29,8 +61,10 @@ def test_c_harness_matches_python_step_by_step(results, run):
     first = first_difference(c_log[:, angles], py_log[:, angles], columns[angles], C_VS_PY_TOL)
     assert first is None, (f"{run}: C and Python first differ by more than {C_VS_PY_TOL:g} rad at step "
                            f"{first[0]} (t = {c_log[first[0], 0]:.4f} s) in {first[1]}: {first[2]:.3e}")
+    # same CasADi graphs in the same operation order, IEEE doubles, 17-digit text: bit for bit
     every = first_difference(c_log, py_log, columns, 0.0)
-    print(f"{run}: bit-identical logs: {every is None}" + ("" if every is None else f", first {every}"))
+    assert every is None, (f"{run}: C and Python logs are not bit-identical: first difference at step {every[0]} "
+                           f"in {every[1]}: {every[2]:.3e}")
 
 
 def test_paper_ordering(results):
@@ -63,11 +97,11 @@ def test_outputs_written(results):
 def test_reference_table_round_trips_exactly(tmp_path):
     """Both sides read the same table; 17 significant digits make the text exact."""
     import codegen
-    from codegen.harness_io import read_reference, write_reference
-    from codegen.trajectory import reference
-    arm = codegen.default_arm()
-    ref = reference(arm)
-    write_reference(tmp_path / "ref.csv", arm, ref)
+    from codegen.simulation.harness_io import read_reference, write_reference
+    from codegen.simulation.trajectory import reference
+    setup = codegen.default_setup()
+    ref = reference(setup)
+    write_reference(tmp_path / "ref.csv", setup.arm, ref)
     back = read_reference(tmp_path / "ref.csv")
     for name in ("t", "q", "qd", "qdd", "p"):
         assert np.array_equal(getattr(ref, name), getattr(back, name)), f"{name} changed in the CSV round trip"

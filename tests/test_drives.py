@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.drives import observer_function, sacd_function
+from codegen.model.drives import drive_model, observer_function, sacd_function
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
@@ -15,20 +15,27 @@ SETTLE = 0.05             # s, observer + filter settling (10 filter time consta
 
 
 @pytest.fixture(scope="module")
-def arm():
-    return codegen.default_arm()
+def setup():
+    return codegen.default_setup()
 
 
-def _drive(arm):
-    d = arm.links[0].drive
-    return d
+def _drive(setup):
+    return setup.arm.links[0].drive
 
 
-def _simulate_observed_drive(arm, disturbance, duration=0.4, signs="convergent"):
+def _drive_rates(drive, x2, cur, u, load):
+    """Eq. (1) for joint 0, through the model's own drive function (the one the observer and the
+    plant use): x2' (rad/s^2), I' (A/s)."""
+    x2_dot, cur_dot = drive(np.full(3, x2), np.full(3, cur), np.full(3, u), np.full(3, load))
+    return float(x2_dot[0]), float(cur_dot[0])
+
+
+def _simulate_observed_drive(setup, disturbance, duration=0.4, signs="convergent"):
     """One drive in open loop (u a slow sinusoid), a known computed load P*, an injected d(t);
     the observer sees x2 and I each control period. Returns t, d, d_hat, P_hat (joint 0)."""
-    dr, c = _drive(arm), arm.controller
-    obs = observer_function(arm, signs)
+    c = setup.controller
+    obs = observer_function(setup.arm, c, signs)
+    drive = drive_model(setup.arm)
     p_star = 0.05
     x2, cur = 0.0, 0.0
     x2_hat, d_f = np.zeros(3), np.zeros(3)
@@ -42,10 +49,8 @@ def _simulate_observed_drive(arm, disturbance, duration=0.4, signs="convergent")
         for j in range(per):
             tt = t + j * DT
             u = 0.3 + 0.2 * math.sin(2 * math.pi * 2 * tt)
-            friction = dr.M_fr * np.sign(x2)
-            x2_dot = (dr.k_m * cur - dr.k_v * x2 - friction - p_star) / dr.J + disturbance(tt)
-            cur_dot = (dr.k_g * u - dr.k_w * x2 - dr.R * cur) / dr.L
-            x2, cur = x2 + DT * x2_dot, cur + DT * cur_dot
+            x2_dot, cur_dot = _drive_rates(drive, x2, cur, u, p_star)
+            x2, cur = x2 + DT * (x2_dot + disturbance(tt)), cur + DT * cur_dot
     return np.array(out).T
 
 
@@ -59,28 +64,30 @@ def _lowpass(t, d, tau):
 
 
 @pytest.mark.parametrize("kind", ["step", "sinusoid"])
-def test_observer_tracks_injected_disturbance(arm, kind):
-    g_star = arm.controller.g_star
+def test_observer_tracks_injected_disturbance(setup, kind):
+    g_star = setup.controller.g_star
     amp = 0.4 * g_star
     disturbance = ((lambda t: amp if t >= 0.1 else 0.0) if kind == "step"
                    else (lambda t: amp * math.sin(2 * math.pi * 3 * t)))
-    t, d, d_hat, p_hat, e = _simulate_observed_drive(arm, disturbance)
-    ideal = _lowpass(t, d, arm.controller.tau_filter)
+    t, d, d_hat, p_hat, e = _simulate_observed_drive(setup, disturbance)
+    ideal = _lowpass(t, d, setup.controller.tau_filter)
     window = t >= (0.1 + SETTLE if kind == "step" else SETTLE)
     err = np.abs(d_hat - ideal)[window].max() / amp
     print(f"{kind}: max |d_hat - LPF(d)| / |d| = {err:.3f}, max |e| = {np.abs(e[window]).max():.3f} rad/s")
     assert err < OBS_TOL, f"observer estimate off by {err:.3f} of |d| (> {OBS_TOL}) for a {kind}"
-    # the residual torque estimate cancels the unmodelled torque: P_hat = -J d_hat
-    j = arm.links[0].drive.J
-    assert np.allclose(p_hat, -j * d_hat, rtol=1e-12, atol=1e-15)
+    # the residual torque estimate is the injected torque J d with the sign of an extra load,
+    # P_hat ~ -J LPF(d), compared with the torque that was injected (not with d_hat)
+    j = _drive(setup).J
+    err_p = np.abs(p_hat + j * ideal)[window].max() / (j * amp)
+    assert err_p < OBS_TOL, f"P_hat departs from -J LPF(d) by {err_p:.3f} of J |d| (> {OBS_TOL}) for a {kind}"
     if kind == "step":
         late = t >= 0.3
         assert np.sign(np.mean(p_hat[late])) == -np.sign(amp), "P_hat must oppose d (extra load > 0)"
 
 
-def test_printed_observer_signs_diverge(arm):
-    amp = 0.4 * arm.controller.g_star
-    t, d, d_hat, _, e = _simulate_observed_drive(arm, lambda t: amp if t >= 0.1 else 0.0, duration=0.2,
+def test_printed_observer_signs_diverge(setup):
+    amp = 0.4 * setup.controller.g_star
+    t, d, d_hat, _, e = _simulate_observed_drive(setup, lambda t: amp if t >= 0.1 else 0.0, duration=0.2,
                                                  signs="printed")
     window = t >= 0.15
     err = np.abs(d_hat - d)[window].min() / amp
@@ -89,21 +96,21 @@ def test_printed_observer_signs_diverge(arm):
     assert err > 0.5, "with the printed signs the estimate should not track d"
 
 
-def _simulate_sacd_drive(arm, l_scale, duration=0.3, use_sacd=True, with_l_term=False):
+def _simulate_sacd_drive(setup, l_scale, duration=0.3, use_sacd=True, with_l_term=False):
     """A nominal drive under the SACD (6), no PID: u = sacd(u_hat, x2, P*), P* exact. Returns t and
     x2 of the drive, and x2 of eq. (5)'s reference model driven by the same u_hat; with_l_term adds
     to eq. (5) the term L (k_v x2' + P*') that eq. (6) drops by assuming L/R << 1."""
-    dr = _drive(arm)
-    sacd = sacd_function(arm)
+    dr = _drive(setup)
+    sacd = sacd_function(setup.arm)
     L = dr.L * l_scale
     x2 = cur = 0.5          # start moving, so that the hard sign friction does not chatter
     cur = (dr.k_v * x2 + dr.M_fr + 0.05) / dr.k_m
     y, ydot = x2, 0.0      # eq. (5): u_hat k_g k_m = L J y'' + J R y' + k_w k_m y
     u_hat0 = dr.k_w * x2 / dr.k_g
-    per = int(round(arm.controller.control_period / DT))
+    per = int(round(setup.controller.control_period / DT))
     rows = []
-    for k in range(int(duration / arm.controller.control_period)):
-        t = k * arm.controller.control_period
+    for k in range(int(duration / setup.controller.control_period)):
+        t = k * setup.controller.control_period
         u_hat = u_hat0 + 0.2 * (1 - math.cos(2 * math.pi * 5 * t))
         p_star = 0.05 + 0.02 * math.sin(2 * math.pi * 2 * t)
         u = float(np.array(sacd(np.full(3, u_hat), np.full(3, x2), np.full(3, p_star), np.zeros(3),
@@ -124,29 +131,32 @@ def _simulate_sacd_drive(arm, l_scale, duration=0.3, use_sacd=True, with_l_term=
 SACD_TOL = 0.01    # relative: drive under SACD vs the model it should follow
 
 
-def test_sacd_makes_drive_follow_eq5_when_l_is_small(arm):
+def test_sacd_makes_drive_follow_eq5_when_l_is_small(setup):
     """L/R = 1e-5 s: eq. (6)'s simplification is exact in the limit, the drive follows eq. (5)."""
-    t, x2, y = _simulate_sacd_drive(arm, 1e-3)
+    t, x2, y = _simulate_sacd_drive(setup, 1e-3)
     rel = np.abs(x2 - y).max() / np.abs(y).max()
     print(f"L/1000: max |x2 - x2_eq5| / max|x2_eq5| = {rel:.4f}")
     assert rel < SACD_TOL, f"drive under SACD departs from eq. (5) by {rel:.4f} (> {SACD_TOL})"
 
 
-def test_sacd_with_paper_inductance_departs_only_by_the_dropped_term(arm):
-    """Paper L (L/R = 0.01 s): the drive follows eq. (5) plus exactly the dropped L (k_v x2' + P*')."""
-    t, x2, y = _simulate_sacd_drive(arm, 1.0)
+def test_sacd_with_paper_inductance_departs_only_by_the_dropped_term(setup):
+    """Paper L (L/R = 0.01 s): the drive follows eq. (5) plus exactly the dropped L (k_v x2' + P*'),
+    and the dropped term is what separates it from eq. (5) alone."""
+    t, x2, y = _simulate_sacd_drive(setup, 1.0)
     plain = np.abs(x2 - y).max() / np.abs(y).max()
-    t, x2, y = _simulate_sacd_drive(arm, 1.0, with_l_term=True)
+    t, x2, y = _simulate_sacd_drive(setup, 1.0, with_l_term=True)
     rel = np.abs(x2 - y).max() / np.abs(y).max()
     print(f"paper L: vs eq. (5) {plain:.4f}; vs eq. (5) + dropped L term {rel:.5f}")
     assert rel < SACD_TOL, f"drive departs from eq. (5) + L term by {rel:.4f} (> {SACD_TOL})"
+    assert plain > 10 * rel, (f"with the paper's L the drive should depart from eq. (5) alone ({plain:.4f}) "
+                              f"far more than from eq. (5) + the dropped term ({rel:.5f})")
 
 
-def test_without_sacd_the_drive_does_not_follow_eq5(arm):
+def test_without_sacd_the_drive_does_not_follow_eq5(setup):
     """Control: the same u_hat straight into the drive (no SACD) misses eq. (5) by far."""
-    _, x2, y = _simulate_sacd_drive(arm, 1e-3)
+    _, x2, y = _simulate_sacd_drive(setup, 1e-3)
     with_sacd = np.abs(x2 - y).max() / np.abs(y).max()
-    _, x2, y = _simulate_sacd_drive(arm, 1e-3, use_sacd=False)
+    _, x2, y = _simulate_sacd_drive(setup, 1e-3, use_sacd=False)
     rel = np.abs(x2 - y).max() / np.abs(y).max()
     print(f"no SACD: max |x2 - x2_eq5| / max|x2_eq5| = {rel:.3f}")
     assert rel > 50 * with_sacd, f"without SACD {rel:.3f} vs with {with_sacd:.4f}"

@@ -2,20 +2,23 @@
 import json
 import re
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import codegen
-from codegen.cli import REPO
-from codegen.embedded import SP_TOL, build_firmware, record_vectors, run_qemu, write_vectors_header
-from codegen.harness_io import read_log, write_reference, write_scenario
-from codegen.report import M4F, SINGLE, STRICT
-from codegen.run import build_harness, error_stats, run_harness
-from codegen.simulate import RUNS, initial_plant_state
-from codegen.trajectory import reference
+from codegen.embedded.costs import M4F
+from codegen.embedded.firmware import build_firmware, run_qemu
+from codegen.embedded.vectors import SP_TOL, record_vectors, write_vectors_header
+from codegen.simulation.compare import error_stats
+from codegen.simulation.harness import Loop, build_harness
+from codegen.simulation.harness_io import read_reference, write_reference
+from codegen.simulation.closed_loop import RUNS, initial_plant_state
+from codegen.simulation.trajectory import reference
+from codegen.tools import SINGLE_C_FLAGS, STRICT_C_FLAGS
 
-from tools import require_tools
+from tools import REPO, require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
@@ -36,7 +39,7 @@ def _m4f_objects(folder, tmp_path):
     objs = []
     for src in sorted((REPO / "generated" / folder).glob("*.c")):
         obj = tmp_path / (src.stem + ".o")
-        flags = STRICT + (SINGLE if folder.endswith("_float") else [])
+        flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if folder.endswith("_float") else ())
         proc = subprocess.run(["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-c", str(src), "-o", str(obj)],
                               capture_output=True, text=True)
         assert proc.returncode == 0 and not proc.stderr, proc.stderr
@@ -69,8 +72,8 @@ def test_double_object_code_does_use_soft_double(tmp_path):
 
 @pytest.fixture(scope="module")
 def vectors():
-    arm = codegen.default_arm()
-    return record_vectors(arm, reference(arm), VECTORS)
+    setup = codegen.default_setup()
+    return record_vectors(setup, reference(setup), VECTORS)
 
 
 def test_emulated_m4f_controller_matches_host_double(vectors, tmp_path):
@@ -88,25 +91,23 @@ def test_emulated_m4f_controller_matches_host_double(vectors, tmp_path):
 
 def test_host_float_closed_loop_keeps_paper_ordering(tmp_path):
     require_tools("cmake")
-    arm = codegen.default_arm()
-    ref = reference(arm)
-    write_reference(tmp_path / "ref.csv", arm, ref)
-    x0 = initial_plant_state(arm, ref)
-    exes = {p: build_harness(REPO / "generated" / f, "puma3", tmp_path / f"b_{p}")
-            for p, f in (("double", "puma3"), ("float", "puma3_float"))}
+    setup = codegen.default_setup()
+    write_reference(tmp_path / "ref.csv", setup.arm, reference(setup))
+    ref = read_reference(tmp_path / "ref.csv")
+    x0 = initial_plant_state(setup, ref)
+    loops = {p: Loop(setup, tmp_path / p, build_harness(REPO / "generated" / f, "puma3", tmp_path / f"b_{p}"),
+                     tmp_path / "ref.csv", ref, x0) for p, f in (("double", "puma3"), ("float", "puma3_float"))}
+    for loop in loops.values():
+        loop.folder.mkdir()
     stats = {}
     for run in RUNS:
-        write_scenario(tmp_path / f"{run.name}.scenario", arm, run, x0)
-        logs = {}
-        for p, exe in exes.items():
-            run_harness(exe, tmp_path / "ref.csv", tmp_path / f"{run.name}.scenario", tmp_path / f"{run.name}_{p}.csv")
-            logs[p] = read_log(tmp_path / f"{run.name}_{p}.csv")[1]
+        logs = {p: loop.run_c(run, run.name) for p, loop in loops.items()}
         gap = np.abs(logs["double"][:, -1] - logs["float"][:, -1])
-        settled = logs["double"][:, 0] >= arm.scenario.settle
+        settled = logs["double"][:, 0] >= setup.scenario.settle
         diff, startup = gap[settled].max(), gap[~settled].max()
-        stats[run.name] = {p: error_stats(logs[p], arm.scenario.settle) for p in logs}
+        stats[run.name] = {p: error_stats(logs[p], setup.scenario.settle) for p in logs}
         med_d, med_f = stats[run.name]["double"]["median_mm"], stats[run.name]["float"]["median_mm"]
-        print(f"{run.name}: max |err_float - err_double| = {diff:.4f} mm after {arm.scenario.settle} s "
+        print(f"{run.name}: max |err_float - err_double| = {diff:.4f} mm after {setup.scenario.settle} s "
               f"({startup:.4f} mm before), median {med_d:.4f} vs {med_f:.4f} mm")
         assert diff < FLOAT_LOOP_ERR_MM, f"{run.name}: float loop departs from double by {diff:.3f} mm"
         assert startup < FLOAT_STARTUP_ERR_MM, f"{run.name}: float start-up departs by {startup:.3f} mm"
@@ -120,9 +121,10 @@ def test_host_float_closed_loop_keeps_paper_ordering(tmp_path):
 def test_report_command(tmp_path):
     require_tools("arm-none-eabi-gcc", "qemu-system-arm", "cppcheck", "cmake")
     out = tmp_path / "embedded.json"
-    proc = subprocess.run(["python3", "-m", "codegen", "report", "--out", str(out), "--vectors", "200"],
+    proc = subprocess.run([sys.executable, "-m", "codegen", "report", "--out", str(tmp_path), "--vectors", "200"],
                           capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, proc.stderr
+    assert sum(l.startswith("[") for l in proc.stdout.splitlines()) >= 5, "report should print its stages"
     rep = json.loads(out.read_text())
     for precision in ("double", "float"):
         step = rep["functions"][precision]["puma3_controller_step"]

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.catalog import all_exports
-from codegen.cli import REPO, default_folder
-from codegen.export import render, write
+from codegen.commands.generate import default_folder
+from codegen.export.catalog import all_exports
+from codegen.export.render import render, write
 
 from cbuild import compile_shared
+from tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
@@ -21,12 +22,12 @@ STATES = 50
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    arm = codegen.default_arm()
+    setup = codegen.default_setup()
     out = tmp_path_factory.mktemp("gen")
-    exports = all_exports(arm)
-    write(render(arm, exports), out)
+    exports = all_exports(setup)
+    write(render(setup, exports), out)
     lib = compile_shared(out, out / "libpuma3.so")
-    return arm, exports, lib
+    return setup.arm, exports, lib
 
 
 def _random_inputs(f, rng, zero_velocity):
@@ -75,9 +76,10 @@ def test_flat_wrapper_matches(built):
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_generated_folder_is_up_to_date(precision):
-    arm = codegen.default_arm()
-    files = render(arm, all_exports(arm), precision)
-    committed = REPO / "generated" / default_folder(arm.name, precision)
+    setup = codegen.default_setup()
+    arm = setup.arm
+    files = render(setup, all_exports(setup), precision)
+    committed = REPO / default_folder(arm.name, precision)
     stale = [name for name, text in files.items()
              if not (committed / name).exists() or (committed / name).read_text() != text]
     extra = sorted(p.name for p in committed.iterdir() if p.name not in files)
@@ -86,8 +88,8 @@ def test_generated_folder_is_up_to_date(precision):
 
 
 def test_generation_is_deterministic():
-    arm = codegen.default_arm()
-    assert render(arm, all_exports(arm)) == render(arm, all_exports(arm))
+    setup = codegen.default_setup()
+    assert render(setup, all_exports(setup)) == render(setup, all_exports(setup))
 
 
 def test_cmake_builds_generated_library(tmp_path):

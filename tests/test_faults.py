@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.drives import controller_step
-from codegen.fault_runs import run_faults
-from codegen.faults import FAULT_CASES, Rng, quantize
+from codegen.commands.faults import run_faults
+from codegen.model.drives import controller_step
+from codegen.simulation.faults import FAULT_CASES, Rng, quantize
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
@@ -15,7 +15,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 @pytest.fixture(scope="module")
 def summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("faults")
-    run_faults(codegen.default_arm(), out)
+    run_faults(codegen.default_setup(), out)
     return json.loads((out / "faults.json").read_text())
 
 
@@ -32,8 +32,8 @@ def test_saturation_limits_voltage(summary):
 
 
 def test_anti_windup_freezes_integral_when_saturated():
-    arm = codegen.default_arm()
-    f = controller_step(arm)
+    setup = codegen.default_setup()
+    f = controller_step(setup.arm, setup.controller)
     z = np.zeros(3)
     q_d = np.array([0.5, 0.5, 0.5])            # a large error: the PID saturates the voltage
     args = dict(q=z, x2=z, I=z, q_d=q_d, qd_d=z, qdd_d=z, state=np.zeros(9), mode=[0, 0, 0])
@@ -49,7 +49,11 @@ def test_rng_and_quantizer():
     xs = [a.normal() for _ in range(20000)]
     assert xs[:5] == [b.normal() for _ in range(5)], "deterministic for a seed"
     assert abs(np.mean(xs)) < 0.03 and abs(np.std(xs) - 1) < 0.03
-    u = [Rng(3).uniform() for _ in range(3)]
-    assert all(0 < v <= 1 for v in u)
+    rng = Rng(3)
+    u = [rng.uniform() for _ in range(20000)]
+    assert all(0 < v <= 1 for v in u), "uniform draws lie in (0, 1]"
+    assert len(set(u)) == len(u), "successive draws of one generator are distinct"
+    assert abs(np.mean(u) - 0.5) < 0.01 and abs(np.var(u) - 1 / 12) < 0.005, "uniform mean 1/2, variance 1/12"
+    assert Rng(3).uniform() == u[0] and Rng(4).uniform() != u[0], "a seed fixes the sequence"
     step = 2 * np.pi / 4096
     assert quantize(0.4 * step, 4096) == 0.0 and quantize(0.6 * step, 4096) == step

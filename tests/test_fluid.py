@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.arm import arm_from_dict
-from codegen.fluid import threshold_speed
+from codegen.description.reader import arm_from_dict
+from codegen.model.fluid import threshold_speed
 
 from arms import default_dict
 

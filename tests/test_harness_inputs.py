@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.cli import REPO
-from codegen.harness_io import scenario_text
-from codegen.run import build_harness
-from codegen.simulate import RUNS
+from codegen.simulation.closed_loop import RUNS
+from codegen.simulation.harness import build_harness
+from codegen.simulation.harness_io import scenario_text
+
+from tools import REPO, require_tools
 
 SHORT_REF = REPO / "c_harness" / "tests" / "short_reference.csv"
 SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
@@ -18,6 +19,14 @@ SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
 def harness(tmp_path_factory):
     build = tmp_path_factory.mktemp("hbuild")
     return build_harness(REPO / "generated" / "puma3", "puma3", build)
+
+
+def test_ctest_cases_of_the_harness_pass(harness):
+    """The harness's own CMake tests (c_harness/CMakeLists.txt: short scenario, refusals)."""
+    require_tools("ctest")
+    proc = subprocess.run(["ctest", "--output-on-failure"], capture_output=True, text=True, cwd=harness.parent)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "100% tests passed" in proc.stdout and "0 tests failed" in proc.stdout, proc.stdout
 
 
 def _run(harness, ref, scenario, out):
@@ -34,7 +43,7 @@ def test_short_scenario_is_current():
     """The committed ctest scenario belongs to the committed arm (hash, initial state layout)."""
     arm = codegen.default_arm()
     text = SHORT_SCENARIO.read_text()
-    assert f"arm_sha256 = {codegen.export.arm_hash(arm)}" in text
+    assert f"arm_sha256 = {arm.sha256}" in text
 
 
 def _edited_reference(tmp_path, row, column, value):
@@ -115,8 +124,8 @@ def test_nan_in_scenario(harness, tmp_path):
 
 
 def test_scenario_for_another_arm_is_refused(harness, tmp_path):
-    arm = codegen.default_arm()
-    text = scenario_text(arm, RUNS[0], np.zeros(9)).replace(codegen.export.arm_hash(arm), "0" * 64)
+    setup = codegen.default_setup()
+    text = scenario_text(setup, RUNS[0], np.zeros(9)).replace(setup.arm.sha256, "0" * 64)
     scen = tmp_path / "s.scenario"
     scen.write_text(text)
     out = tmp_path / "out.csv"

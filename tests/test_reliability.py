@@ -9,14 +9,14 @@ import time
 import pytest
 
 import codegen
-from codegen.cli import REPO
-from codegen.export import arm_hash
-from codegen.harness_io import write_reference, write_scenario
-from codegen.run import HARNESS_SRC, _check
-from codegen.simulate import RUNS, initial_plant_state
-from codegen.trajectory import reference
+from codegen.paths import DEFAULT_ARM
+from codegen.simulation.closed_loop import RUNS, initial_plant_state
+from codegen.simulation.harness import build_harness
+from codegen.simulation.harness_io import write_reference, write_scenario
+from codegen.simulation.trajectory import reference
+from codegen.tools import run_checked
 
-from tools import require_tools
+from tools import REPO, require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
@@ -30,8 +30,8 @@ SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
 def fuzzers(tmp_path_factory):
     require_tools("clang", "cmake")
     build = tmp_path_factory.mktemp("fuzz")
-    _check(["cmake", "-S", str(REPO / "fuzz"), "-B", str(build), "-DCMAKE_C_COMPILER=clang"], "configuring fuzz")
-    _check(["cmake", "--build", str(build)], "building fuzz")
+    run_checked(["cmake", "-S", REPO / "fuzz", "-B", build, "-DCMAKE_C_COMPILER=clang"], "configuring fuzz")
+    run_checked(["cmake", "--build", build], "building fuzz")
     return build
 
 
@@ -49,20 +49,16 @@ def test_fuzz_generated_code(fuzzers, target, tmp_path):
 
 
 def _harness(build, flags=""):
-    _check(["cmake", "-S", str(HARNESS_SRC), "-B", str(build), "-DCMAKE_BUILD_TYPE=Debug",
-            f"-DMODEL_DIR={REPO / 'generated' / 'puma3'}", "-DMODEL_NAME=puma3",
-            f"-DCMAKE_C_FLAGS={flags}", f"-DCMAKE_EXE_LINKER_FLAGS={flags}"], "configuring the harness")
-    _check(["cmake", "--build", str(build)], "building the harness")
-    return build / "uwharness"
+    return build_harness(REPO / "generated" / "puma3", "puma3", build, flags=flags, build_type="Debug")
 
 
 def test_sanitized_harness_runs_default_scenario_clean(tmp_path):
     require_tools("cmake", "gcc")
     exe = _harness(tmp_path / "asan", SANITIZE)
-    arm = codegen.default_arm()
-    ref = reference(arm)
-    write_reference(tmp_path / "ref.csv", arm, ref)
-    write_scenario(tmp_path / "s.scenario", arm, RUNS[3], initial_plant_state(arm, ref))
+    setup = codegen.default_setup()
+    ref = reference(setup)
+    write_reference(tmp_path / "ref.csv", setup.arm, ref)
+    write_scenario(tmp_path / "s.scenario", setup, RUNS[3], initial_plant_state(setup, ref))
     start = time.monotonic()
     proc = subprocess.run([str(exe), str(tmp_path / "ref.csv"), str(tmp_path / "s.scenario"), str(tmp_path / "o.csv")],
                           capture_output=True, text=True)
@@ -109,17 +105,17 @@ def test_generate_into_a_file_is_refused(tmp_path):
 
 def test_run_with_bad_arm_writes_nothing(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text((REPO / "codegen" / "arms" / "puma3.toml").read_text().replace("slices = 10", "slices = 0"))
+    bad.write_text(DEFAULT_ARM.read_text().replace("slices = 10", "slices = 0"))
     results = tmp_path / "results"
-    proc = _cli("run", str(bad), "--results", str(results))
+    proc = _cli("run", str(bad), "--out", str(results))
     assert proc.returncode == 2 and "'slices'" in proc.stderr
     assert not results.exists()
 
 
 def test_run_with_unreachable_path_is_refused_clearly(tmp_path):
     arm = tmp_path / "far.toml"
-    arm.write_text((REPO / "codegen" / "arms" / "puma3.toml").read_text().replace("offset = 0.5 ", "offset = 5.0 "))
-    proc = _cli("run", str(arm), "--results", str(tmp_path / "results"))
+    arm.write_text(DEFAULT_ARM.read_text().replace("offset = 0.5 ", "offset = 5.0 "))
+    proc = _cli("run", str(arm), "--out", str(tmp_path / "results"))
     assert proc.returncode == 2, proc.stderr
     assert "out of" in proc.stderr and "reach" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert not (tmp_path / "results").exists(), "nothing is written for a refused run"
@@ -127,7 +123,7 @@ def test_run_with_unreachable_path_is_refused_clearly(tmp_path):
 
 def test_header_records_generator_version_and_arm_hash():
     header = (REPO / "generated" / "puma3" / "puma3.h").read_text()
-    assert f'PUMA3_ARM_SHA256 "{arm_hash(codegen.default_arm())}"' in header
+    assert f'PUMA3_ARM_SHA256 "{codegen.default_arm().sha256}"' in header
     assert f'PUMA3_GENERATOR_VERSION "{codegen.__version__}"' in header
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.arm import arm_from_dict
+from codegen.description.reader import arm_from_dict
 
 from arms import default_dict, no_fluid, pinocchio_model, prismatic_dict, six_dof_dict
 

@@ -1,8 +1,12 @@
-"""Optional external tools: skipped on a developer machine without them, required in CI."""
+"""Shared test helpers: the checkout's root, and optional external tools (skipped on a developer
+machine without them, required in CI)."""
 import os
 import shutil
+from pathlib import Path
 
 import pytest
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def require_tools(*tools):

@@ -5,20 +5,20 @@ the extended SACD + observer scenario. Run from the repository root:
 from pathlib import Path
 
 import codegen
-from codegen.harness_io import write_reference, write_scenario
-from codegen.simulate import RUNS, initial_plant_state
-from codegen.trajectory import Reference, reference
+from codegen.simulation.closed_loop import RUNS, initial_plant_state
+from codegen.simulation.harness_io import write_reference, write_scenario
+from codegen.simulation.trajectory import Reference, reference
 
 ROWS = 200
 HERE = Path(__file__).resolve().parent
 
 
 def main():
-    arm = codegen.default_arm()
-    ref = reference(arm)
+    setup = codegen.default_setup()
+    ref = reference(setup)
     short = Reference(ref.t[:ROWS], ref.q[:ROWS], ref.qd[:ROWS], ref.qdd[:ROWS], ref.p[:ROWS])
-    write_reference(HERE / "short_reference.csv", arm, short)
-    write_scenario(HERE / "short.scenario", arm, RUNS[3], initial_plant_state(arm, ref))
+    write_reference(HERE / "short_reference.csv", setup.arm, short)
+    write_scenario(HERE / "short.scenario", setup, RUNS[3], initial_plant_state(setup, ref))
 
 
 if __name__ == "__main__":

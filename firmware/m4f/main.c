@@ -19,7 +19,7 @@
 #define CALIBRATION_INSNS 4000u
 
 static casadi_real out_u[N], out_state[3 * N], out_p_star[N], out_p_hat[N];
-static casadi_real work[MODEL_CONTROLLER_SZ_W + 1];
+static casadi_real work[MODEL_CONTROLLER_WORK_SIZE];
 
 static void step(int k) {
   (void)model_controller_step(vec_q[k], vec_x2[k], vec_i[k], vec_q_d[k], vec_qd_d[k], vec_qdd_d[k],

@@ -1,0 +1,166 @@
+"""The command line: argument parsing and dispatch to one module per command.
+
+Every command takes an optional arm file (default: the built-in PUMA arm) and --out; errors in
+the arguments, the arm file or the tools are one line on stderr and exit status 2, a failed build
+or run exit status 1.
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+from ..version import __version__
+from ..description.reader import load_setup
+from ..description.schema import ArmFileError
+from ..paths import DEFAULT_ARM, ToolMissing, UsageError
+
+DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive observer and correction "
+               "laws of a manipulator as dependency-free C, and check them in closed loop.")
+EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
+
+
+def load(path: str | None):
+    """The arm file's Setup; the built-in arm's known triangle-inequality warnings are silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore" if path is None else "default")
+        return load_setup(Path(path) if path else DEFAULT_ARM)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _out_file(out: str, default_name: str) -> Path:
+    """--out as a folder (DIR/default_name), or as a .json file path (accepted as before)."""
+    path = Path(out)
+    if path.suffix == ".json":
+        return path
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {path}: exists and is not a folder; give a folder path")
+    return path / default_name
+
+
+def _out_dir(out: str) -> Path:
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {path}: exists and is not a folder; give a folder path")
+    return path
+
+
+def _cmd_generate(args) -> int:
+    from .generate import generate
+    for path in generate(load(args.arm_file), args.out, args.precision):
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .run import main_job
+    setup = load(args.arm_file)
+    summary = main_job(setup, _out_dir(args.out))
+    different = [k for k, v in summary["runs"].items() if not v["bit_identical"]]
+    if different:
+        print(f"warning: C and Python differ in {', '.join(different)}", file=sys.stderr)
+    return 0
+
+
+def _cmd_faults(args) -> int:
+    from ..simulation.faults import FAULT_CASES
+    from .faults import run_faults
+    names = [c.name for c in FAULT_CASES]
+    if args.only and args.only not in names:
+        raise UsageError(f"--only {args.only}: unknown fault case; choose one of {', '.join(names)}")
+    cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
+    out = _out_dir(args.out)
+    summary = run_faults(load(args.arm_file), out, cases)
+    bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
+    print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
+    return 1 if bad else 0
+
+
+def _cmd_report(args) -> int:
+    from .report import embedded_report, print_report
+    out = _out_file(args.out, "embedded.json")
+    print_report(embedded_report(load(args.arm_file), out, args.vectors, not args.no_analysis))
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import print_bench, run_bench
+    out = _out_file(args.out, "bench.json")
+    result = run_bench(load(args.arm_file), out.parent, args.quick)
+    if out.name != "bench.json":
+        (out.parent / "bench.json").replace(out)
+    print_bench(result)
+    print(f"wrote {out} and {out.parent / 'scaling.png'}")
+    return 0
+
+
+def _cmd_publish(args) -> int:
+    from .publish import publish
+    for path in publish(load(args.arm_file), _out_dir(args.out)):
+        print(f"wrote {path}")
+    return 0
+
+
+def parser(prog: str | None = None) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=DESCRIPTION, epilog=EPILOG)
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__} (uwcodegen)")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, help_text: str, out_default: str | None, out_help: str):
+        c = sub.add_parser(name, help=help_text, description=help_text)
+        c.add_argument("arm_file", nargs="?", help="arm description (TOML); default: the built-in puma3 arm")
+        c.add_argument("--out", default=out_default, help=out_help)
+        return c
+
+    g = command("generate", "generate C for an arm file", None,
+                "output folder (default: generated/<arm name>[_float] in the current folder)")
+    g.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="C real type; float uses single-precision literals and libm only")
+    g.set_defaults(func=_cmd_generate)
+    r = command("run", "the main job: generate, build, simulate the paper's runs in C and Python, compare, plot",
+                "results", "output folder (default: results)")
+    r.add_argument("--results", dest="out", help=argparse.SUPPRESS)     # the option's former name
+    r.set_defaults(func=_cmd_run)
+    f = command("faults", "the closed loop under sensor, payload, friction, saturation and delay faults",
+                "results", "output folder (default: results)")
+    f.add_argument("--results", dest="out", help=argparse.SUPPRESS)
+    f.add_argument("--only", help="run one fault case by name")
+    f.set_defaults(func=_cmd_faults)
+    b = command("bench", "per-call times, op counts, peers, closed-loop speed, scaling", "results",
+                "output folder for bench.json and scaling.png (default: results)")
+    b.add_argument("--quick", action="store_true", help="reduced setting (fewer repeats, small scaling grid)")
+    b.set_defaults(func=_cmd_bench)
+    e = command("report", "Cortex-M4F size, stack, ops, emulated run and static analysis", "results",
+                "output folder for embedded.json (default: results)")
+    e.add_argument("--vectors", type=_positive_int, default=1000, help="recorded controller calls to compare")
+    e.add_argument("--no-analysis", action="store_true", help="skip cppcheck/MISRA and gcc -fanalyzer")
+    e.set_defaults(func=_cmd_report)
+    u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 5 min)",
+                "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
+    u.set_defaults(func=_cmd_publish)
+    return p
+
+
+def main(argv=None, prog: str | None = None) -> int:
+    from ..simulation.trajectory import TrajectoryError
+    args = parser(prog).parse_args(argv)
+    try:
+        return args.func(args)
+    except (ArmFileError, UsageError, TrajectoryError, ToolMissing) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (RuntimeError, subprocess.CalledProcessError) as exc:   # a build or a run that failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1

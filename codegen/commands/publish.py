@@ -1,0 +1,41 @@
+"""``python -m codegen publish``: regenerate the figures the README quotes into docs/figures/.
+
+Runs the main job, the fault cases, the embedded report and the benchmarks into a scratch folder
+and copies only their small, quotable outputs (JSON summaries and PNG figures). Only this command
+writes into the tracked docs/figures/; every other command writes where --out says.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+from ..description.settings import Setup
+from ..progress import Progress
+from .bench import run_bench
+from .faults import run_faults
+from .report import embedded_report
+from .run import main_job
+
+PUBLISHED = ("summary.json", "figure1.png", "faults.json", "embedded.json", "bench.json", "scaling.png")
+
+
+def publish(setup: Setup, out: Path, progress: Progress | None = None) -> list[Path]:
+    progress = progress or Progress()
+    with tempfile.TemporaryDirectory() as t:
+        work = Path(t)
+        progress("main job")
+        main_job(setup, work / "run", progress=progress)
+        progress("fault cases")
+        run_faults(setup, work / "faults", progress=progress)
+        progress("embedded report")
+        embedded_report(setup, work / "report" / "embedded.json", progress=progress)
+        progress("benchmarks")
+        run_bench(setup, work / "bench", progress=progress)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for name in PUBLISHED:
+            source = next(work.glob(f"*/{name}"))
+            shutil.copyfile(source, out / name)
+            written.append(out / name)
+    return written

@@ -1,0 +1,56 @@
+"""``python -m codegen report``: what the generated code costs on a Cortex-M4F -> OUT/embedded.json."""
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+from ..description.settings import Setup
+from ..embedded.costs import M4F, firmware_run, function_costs, static_analysis
+from ..embedded.vectors import record_vectors
+from ..progress import Progress
+from ..simulation.trajectory import reference
+from ..tools import require
+
+PRECISIONS = ("double", "float")
+
+
+def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis: bool = True,
+                    progress: Progress | None = None) -> dict:
+    """Everything into ``out`` (a .json file path); returns the report."""
+    progress = progress or Progress()
+    require("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
+    report = {"arm": setup.arm.name, "target": "Cortex-M4F (" + " ".join(M4F) + "), gcc -O2",
+              "functions": {}, "firmware": {}}
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        for precision in PRECISIONS:
+            progress(f"compiling each function alone for the M4F ({precision})")
+            report["functions"][precision] = function_costs(setup, precision, tmp)
+        progress(f"recording {vectors_count} controller_step calls from the host closed loop")
+        vectors = record_vectors(setup, reference(setup), vectors_count)
+        for precision in PRECISIONS:
+            progress(f"firmware test under QEMU ({precision})")
+            report["firmware"][precision] = firmware_run(setup, precision, vectors, tmp)
+        if analysis:
+            progress("static analysis (cppcheck MISRA C:2012, gcc -fanalyzer)")
+            report["static_analysis"] = static_analysis(setup, tmp)
+    report["seconds"] = round(progress.elapsed(), 1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def print_report(report: dict) -> None:
+    print(f"{'function':28s} {'prec':6s} {'flash B':>8s} {'RAM B':>6s} {'stack B':>8s} {'ops':>6s}  undefined")
+    for precision, funcs in report["functions"].items():
+        for name, c in funcs.items():
+            print(f"{name:28s} {precision:6s} {c['flash_bytes']:8d} {c['ram_bytes']:6d} {c['stack_bytes']:8d} "
+                  f"{c['ops']['total']:6d}  {' '.join(c['undefined_symbols'])}")
+    for precision, r in report["firmware"].items():
+        print(f"M4F emulated controller_step ({precision}): {r['controller_step_instructions']} instructions, "
+              f"{r['vectors']} vectors, {r['failures']} failures, worst relative {r['worst_relative_difference']:.2e}")
+    if "static_analysis" in report:
+        sa = report["static_analysis"]
+        print(f"MISRA C:2012 findings ({sa['function']}): before {sum(sa['misra_before'].values())}, "
+              f"after {sum(sa['misra_after'].values())}; gcc -fanalyzer: {sa['gcc_analyzer_after']}")

@@ -1,0 +1,79 @@
+"""``python -m codegen run``: the main job. Generate, build the C harness, run the paper's
+scenarios in C and in Python, compare them step by step, and write OUT/ (CSVs, figure1.png,
+summary.json)."""
+from __future__ import annotations
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ..description.settings import Setup
+from ..progress import Progress
+from ..simulation.closed_loop import RUNS, LoopFunctions, Run, log_columns, simulate
+from ..simulation.compare import angle_difference, error_stats, first_difference
+from ..simulation.harness import prepare_loop
+from ..simulation.harness_io import write_log
+
+FIGURE_FLOOR_MM = 1e-3   # errors below 1 um are drawn at the floor (start from rest: 0 at t = 0)
+
+
+def plot_figure1(path: Path, logs: dict[str, np.ndarray], runs: tuple[Run, ...], setup: Setup) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for i, run in enumerate(runs):
+        log = logs[run.name]
+        ax.semilogy(log[:, 0], np.maximum(log[:, -1], FIGURE_FLOOR_MM), lw=1.0, label=f"{i + 1}: {run.label}")
+    ax.set_ylim(bottom=FIGURE_FLOOR_MM)
+    step = setup.scenario.friction_step_time
+    ax.axvline(step, color="k", ls="--", lw=0.8)
+    ax.text(step, ax.get_ylim()[1], f" friction x{setup.scenario.friction_step_scale:g}", va="top", fontsize=8)
+    ax.set_xlabel("t, s")
+    ax.set_ylabel("gripper error, mm")
+    ax.set_title(f"{setup.arm.name}: gripper error along the path (C harness)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def print_table(summary: dict) -> None:
+    print(f"{'run':22s} {'max mm':>9s} {'median mm':>10s} {'C vs Python |dq| rad':>22s} {'bit-identical':>14s}")
+    for name, s in summary["runs"].items():
+        print(f"{name:22s} {s['max_mm']:9.3f} {s['median_mm']:10.3f} {s['c_vs_python_max_dq_rad']:22.3e} "
+              f"{str(s['bit_identical']):>14s}")
+
+
+def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Progress | None = None) -> dict:
+    """Runs every scenario in C (in the background) and in Python; returns the summary."""
+    progress = progress or Progress()
+    loop = prepare_loop(setup, Path(out), progress)
+    n = setup.arm.n
+    progress(f"running {len(runs)} scenarios in C (background) and in Python")
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        c_jobs = {r.name: pool.submit(loop.run_c, r, r.name) for r in runs}
+        fns = LoopFunctions.of(setup)
+        py_logs = {}
+        for run in runs:
+            py_logs[run.name] = simulate(setup, loop.ref, run, fns)
+            write_log(loop.folder / f"{run.name}_python.csv", log_columns(n), py_logs[run.name])
+            progress(f"  Python reference: {run.label} done")
+        c_logs = {name: job.result() for name, job in c_jobs.items()}
+    progress("comparing C with Python, plotting")
+    summary = {"arm": setup.arm.name, "settle_s": setup.scenario.settle, "runs": {}}
+    for run in runs:
+        c, py = c_logs[run.name], py_logs[run.name]
+        s = error_stats(c, setup.scenario.settle)
+        s["c_vs_python_max_dq_rad"] = angle_difference(c, py, n)
+        s["bit_identical"] = first_difference(c, py, log_columns(n), 0.0) is None
+        s["label"] = run.label
+        summary["runs"][run.name] = s
+    plot_figure1(loop.folder / "figure1.png", c_logs, runs, setup)
+    (loop.folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print_table(summary)
+    progress(f"wrote {loop.folder}/summary.json, figure1.png and the CSVs")
+    return summary

@@ -1,0 +1,205 @@
+"""The arm-file reader: TOML -> validated ``Setup`` (arm, controller, scenario).
+
+Every error names the file, the field and the fix (``ArmFileError``); unknown keys are errors.
+Files may be written in standard DH (``convention = "standard"``); link-attached vectors and
+tensors are then given in the standard frame i and converted here (see ``dh``). The field list
+with units, defaults and bounds is in README.md ("Arm file") and in the commented default arm,
+``codegen/description/arms/puma3.toml``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..paths import DEFAULT_ARM
+from .dh import modified_offsets, standard_to_modified
+from .model import Arm, Drive, Fluid, Link, LinkFluid, freeze
+from .schema import ArmFileError, Table
+from .settings import Setup, read_controller, read_scenario
+
+IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
+PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
+DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
+                   k_v="N m s/rad", M_fr="N m")
+
+
+def load_setup(path) -> Setup:
+    """Load and validate an arm file: the arm and the settings next to it."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+        data = tomllib.loads(raw.decode("utf-8"))
+    except FileNotFoundError:
+        raise ArmFileError(f"{path}: no such arm file: check the path") from None
+    except IsADirectoryError:
+        raise ArmFileError(f"{path}: is a folder, not an arm file") from None
+    except UnicodeDecodeError as exc:
+        raise ArmFileError(f"{path}: not UTF-8 text: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
+    setup = setup_from_dict(data, str(path))
+    return replace(setup, arm=replace(setup.arm, sha256=hashlib.sha256(raw).hexdigest()))
+
+
+def load_arm(path) -> Arm:
+    """Load and validate an arm file; raises ArmFileError naming file, field and fix."""
+    return load_setup(path).arm
+
+
+def default_setup() -> Setup:
+    """The built-in 3-DOF PUMA-type arm of the paper's section 6, with its settings."""
+    return load_setup(DEFAULT_ARM)
+
+
+def default_arm() -> Arm:
+    """The built-in 3-DOF PUMA-type arm of the paper's section 6."""
+    return default_setup().arm
+
+
+def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
+    return setup_from_dict(data, source).arm
+
+
+def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
+    top = Table(data, "", source)
+    name = top.string("name")
+    if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
+        raise top.fail("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name)
+    convention = top.string("convention", choices=("modified", "standard"))
+    gravity = top.vector("gravity", (0.0, 0.0, -9.81))
+    slices = top.integer("slices", 10, lo=1)
+    fluid = _fluid(top.table("fluid", {}))
+    drive_tab = top.table("drive", {}).data
+    rows = top.tables("link")
+    tool_std = top.vector("tool", (0.0, 0.0, 0.0))
+    controller = read_controller(top.table("controller", {}))
+    scenario = read_scenario(top.table("scenario", {}))
+    top.done()
+    _drive(Table(dict(drive_tab), "drive", source))  # validate defaults once, even if overridden
+    dh = [_dh(t) for t in rows]
+    frames = standard_to_modified(dh) if convention == "standard" else [np.eye(4)] * len(dh)
+    links = []
+    for i, (tab, row) in enumerate(zip(rows, dh)):
+        alpha, a = modified_offsets(dh, i, convention)
+        links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab))
+    tool = tuple(float(x) for x in (frames[-1] @ np.array([*tool_std, 1.0]))[:3])
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest)
+    return Setup(arm, controller, scenario)
+
+
+# -- sections -------------------------------------------------------------------------------
+
+def _fluid(t: Table) -> Fluid | None:
+    medium = t.string("medium", "water", choices=("water", "none"))
+    density = t.number("density", 998.0, lo=0.0, unit="kg/m^3")
+    viscosity = t.number("viscosity", 1.0e-3, lo=0.0, lo_open=True, unit="Pa s")
+    threshold = t.number("re_threshold", 1.0e3, lo=0.0, lo_open=True)
+    re_length = t.string("re_length", "diameter", choices=("diameter", "radius"))
+    t.done()
+    if medium == "none":
+        return None
+    return Fluid(density, viscosity, threshold, re_length)
+
+
+def _dh(t: Table) -> dict:
+    joint = t.string("joint", choices=("revolute", "prismatic"))
+    return dict(joint=joint, d=t.number("d", 0.0, unit="m"), a=t.number("a", 0.0, unit="m"),
+                alpha=t.number("alpha", 0.0, unit="rad"), theta=t.number("theta", 0.0, unit="rad"))
+
+
+def _link(t, row, alpha, a, frame, fluid, drive_tab) -> Link:
+    rot = frame[:3, :3]
+
+    def point(v):
+        return tuple(float(x) for x in (frame @ np.array([*v, 1.0]))[:3])
+
+    def direction(v):
+        return tuple(float(x) for x in rot @ np.array(v))
+
+    def tensor(m):
+        return freeze(rot @ np.array(m) @ rot.T)
+
+    mass = t.number("mass", lo=0.0, unit="kg")
+    com = point(t.vector("com"))
+    inertia = t.matrix3("inertia")
+    _check_inertia(t, inertia)
+    radius = t.number("radius", lo=0.0, lo_open=True, unit="m")
+    length = t.number("length", lo=0.0, lo_open=True, unit="m")
+    origin = point(t.vector("origin", (0.0, 0.0, 0.0)))
+    axis_raw = np.array(t.vector("axis"))
+    if np.linalg.norm(axis_raw) < 1e-12:
+        raise t.fail("axis", "a non-zero direction of the cylinder axis", list(axis_raw))
+    axis = direction(axis_raw / np.linalg.norm(axis_raw))
+    centroid = tuple(o + 0.5 * length * e for o, e in zip(origin, axis))
+    cob = point(t.vector("cob")) if t.has("cob") else centroid
+    volume = t.number("volume", math.pi * radius ** 2 * length, lo=0.0, unit="m^3")
+    lf = _link_fluid(t.table("fluid", {}), fluid, radius, length, np.array(axis), com, tensor, point)
+    drive = _drive(Table({**drive_tab, **t.table("drive", {}).data}, f"{t.path}.drive", t.source))
+    t.done()
+    return Link(row["joint"], alpha, a, row["d"], row["theta"], mass, com, tensor(inertia), radius,
+                length, origin, axis, cob, volume, lf, drive)
+
+
+def _link_fluid(t, fluid, r, l, e_l, com, tensor, point) -> LinkFluid:
+    rho = fluid.density if fluid else 0.0
+    cd_t = t.number("cd_transverse", 1.1, lo=0.0)
+    cd_a = t.number("cd_axial", 0.85, lo=0.0)
+    # Linear coefficients default to continuity with the quadratic law at the threshold.
+    re_t, d_t = (fluid.re_threshold, (2 * r if fluid.re_length == "diameter" else r)) if fluid else (1e3, 2 * r)
+    k_t = t.number("k_transverse", 0.5 * cd_t * re_t * (2 * r) / d_t, lo=0.0)
+    k_a_lin = t.number("k_axial", 0.5 * cd_a * re_t * math.pi * r ** 2 / l ** 2, lo=0.0)
+    k_spin = t.number("k_spin", 4.0 * math.pi * r * l, lo=0.0, unit="m^2")
+    transverse = rho * math.pi * r ** 2 * l
+    m_default = transverse * (np.eye(3) - np.outer(e_l, e_l))
+    i_default = transverse * l ** 2 / 12.0 * (np.eye(3) - np.outer(e_l, e_l))
+    added_mass = tensor(t.matrix3("added_mass", scalar_ok=True)) if t.has("added_mass") else freeze(m_default)
+    added_inertia = (tensor(t.matrix3("added_inertia", scalar_ok=True)) if t.has("added_inertia")
+                     else freeze(i_default))
+    for key, m in (("added_mass", added_mass), ("added_inertia", added_inertia)):
+        if t.has(key):
+            _check_psd(t, key, m)
+            if fluid is not None and fluid.density == 0.0 and np.abs(np.array(m)).max() > 0:
+                raise t.fail(key, "no added mass when fluid.density = 0 (no fluid): remove it or set a density",
+                             [list(r) for r in m])
+    centre = point(t.vector("added_mass_centre")) if t.has("added_mass_centre") else com
+    k_a = t.number("k_a", 0.0, unit="s")
+    t.done()
+    return LinkFluid(cd_t, cd_a, k_t, k_a_lin, k_spin, added_mass, added_inertia, centre, k_a)
+
+
+def _drive(t: Table) -> Drive:
+    positive = {k: t.number(k, v, lo=0.0, lo_open=True, unit=DRIVE_UNITS[k])
+                for k, v in PAPER_DRIVE.items() if k not in ("k_v", "M_fr")}
+    k_v = t.number("k_v", PAPER_DRIVE["k_v"], lo=0.0, unit=DRIVE_UNITS["k_v"])
+    m_fr = t.number("M_fr", PAPER_DRIVE["M_fr"], lo=0.0, unit=DRIVE_UNITS["M_fr"])
+    t.done()
+    return Drive(k_v=k_v, M_fr=m_fr, **positive)
+
+
+# -- checks ---------------------------------------------------------------------------------
+
+def _check_inertia(t: Table, m) -> None:
+    _check_psd(t, "inertia", m)
+    ev = np.linalg.eigvalsh(np.array(m))
+    a, b, c = ev
+    tol = 1e-9 * max(1.0, float(ev.max()))
+    if a + b < c - tol:
+        warnings.warn(f"{t.source}: field '{t.field('inertia')}': principal moments {ev.round(6).tolist()} "
+                      "violate the triangle inequality (not a physical rigid body); kept as given",
+                      stacklevel=5)
+
+
+def _check_psd(t: Table, key: str, m) -> None:
+    arr = np.array(m)
+    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
+        raise t.fail(key, "a symmetric matrix", [list(r) for r in m])
+    if np.linalg.eigvalsh(arr).min() < -1e-12 * max(1.0, np.abs(arr).max()):
+        raise t.fail(key, "a positive semi-definite matrix (all eigenvalues >= 0)", [list(r) for r in m])

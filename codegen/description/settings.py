@@ -1,0 +1,98 @@
+"""Controller and scenario settings: read from the arm file's ``[controller]`` and ``[scenario]``
+tables, kept next to the arm (a ``Setup``), not inside it — the arm is the hardware, these are
+what the engineer tunes and what the experiment does."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .model import Arm, Vec3
+from .schema import Table
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Observer (eq. 3), SACD (eq. 6) and PID settings, identical for every drive."""
+    control_period: float     # s
+    k_obs: float              # 1/s, observer gain k
+    g_star: float             # rad/s^2, switching gain g*
+    tau_filter: float         # s, first-order low-pass time constant of g* sign(e)
+    k_p: float                # V/rad
+    k_i: float                # V/(rad s)
+    k_d: float                # V s/rad
+    pid_angle: str            # "output" (q) or "motor" (i_p q): the angle the PID acts on
+    voltage_limit: float      # V, |u| clamp; math.inf for none
+    load_from: str            # "reference" (q_d, qd_d, qdd_d) or "measured" (q, x2/i_p, qdd_d)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The paper's experiment (section 6): plant vs model mismatch and the trajectory."""
+    duration: float           # s
+    plant_fluid_scale: float  # -, plant drag, added mass, added inertia = scale * model's
+    friction_step_time: float  # s
+    friction_step_scale: float  # -, k_v and M_fr multiplied by this after the step
+    friction_speed: float     # rad/s, plant Coulomb regularisation M_fr tanh(x2 / friction_speed)
+    plant_substeps: int       # RK4 steps per control period
+    path_origin: Vec3         # m, base-frame origin of the path frame
+    amplitude: float          # m, y = amplitude sin(wavenumber x) + offset
+    wavenumber: float         # rad/m
+    offset: float             # m
+    height: float             # m, z of the path in the path frame
+    x_start: float            # m
+    x_end: float              # m
+    speed: float              # m/s along the path
+    ramp: float               # s, smooth start from rest and stop
+    settle: float             # s, errors are reported after this time
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What one arm file describes: the arm, its controller settings, its reference scenario."""
+    arm: Arm
+    controller: Controller
+    scenario: Scenario
+
+
+def read_controller(t: Table) -> Controller:
+    c = Controller(
+        control_period=t.number("control_period", 1e-4, lo=0.0, lo_open=True, unit="s"),
+        k_obs=t.number("k_obs", 10.0, lo=0.0, unit="1/s"),
+        g_star=t.number("g_star", 7000.0, lo=0.0, lo_open=True, unit="rad/s^2"),
+        tau_filter=t.number("tau_filter", 5e-3, lo=0.0, lo_open=True, unit="s"),
+        k_p=t.number("k_p", 10.0, lo=0.0, unit="V/rad"),
+        k_i=t.number("k_i", 0.01, lo=0.0, unit="V/(rad s)"),
+        k_d=t.number("k_d", 0.4, lo=0.0, unit="V s/rad"),
+        pid_angle=t.string("pid_angle", "output", choices=("output", "motor")),
+        voltage_limit=t.number("voltage_limit", math.inf, lo=0.0, lo_open=True, unit="V")
+        if t.has("voltage_limit") else math.inf,
+        load_from=t.string("load_from", "reference", choices=("reference", "measured")),
+    )
+    t.done()
+    if c.tau_filter < c.control_period:
+        raise t.fail("tau_filter", f"a time constant >= controller.control_period ({c.control_period:g} s)",
+                     c.tau_filter)
+    return c
+
+
+def read_scenario(t: Table) -> Scenario:
+    s = Scenario(
+        duration=t.number("duration", 2.6, lo=0.0, lo_open=True, unit="s"),
+        plant_fluid_scale=t.number("plant_fluid_scale", 1.2, lo=0.0),
+        friction_step_time=t.number("friction_step_time", 2.0, lo=0.0, unit="s"),
+        friction_step_scale=t.number("friction_step_scale", 1.2, lo=0.0),
+        friction_speed=t.number("friction_speed", 1.0, lo=0.0, lo_open=True, unit="rad/s"),
+        plant_substeps=t.integer("plant_substeps", 1, lo=1),
+        path_origin=t.vector("path_origin", (0.0, 0.0, 0.67183)),
+        amplitude=t.number("amplitude", 0.05, unit="m"),
+        wavenumber=t.number("wavenumber", 10.0, unit="rad/m"),
+        offset=t.number("offset", 0.5, unit="m"),
+        height=t.number("height", 0.01, unit="m"),
+        x_start=t.number("x_start", -0.6, unit="m"),
+        x_end=t.number("x_end", 0.6, unit="m"),
+        speed=t.number("speed", 0.6, lo=0.0, lo_open=True, unit="m/s"),
+        ramp=t.number("ramp", 0.3, lo=0.0, lo_open=True, unit="s"),
+        settle=t.number("settle", 0.3, lo=0.0, unit="s"),
+    )
+    t.done()
+    return s

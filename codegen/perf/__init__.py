@@ -1,0 +1,1 @@
+"""Performance measurements: timings, peers (Pinocchio), op counts, scaling."""

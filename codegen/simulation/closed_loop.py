@@ -1,0 +1,145 @@
+"""The closed loop in Python: the reference the C harness is checked against.
+
+Per control period k (t_k = k Ts): sample the plant (q, x2 = i_p qd, I), run ``controller_step``,
+log the row, then advance the plant ``plant_substeps`` RK4 steps with the voltage held. The
+friction step multiplies k_v and M_fr from the first period with t_k >= friction_step_time.
+The plant starts at rest on the reference's first point, with the current that holds it there;
+the controller state starts at zero. The same CasADi functions are exported to C, and the C
+harness (c_harness/harness.c) does exactly this, so the two agree step by step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..description.settings import Controller, Setup
+from ..model.drives import MODES, controller_step
+from ..model.dynamics import gripper_position
+from ..model.plant import holding_current, measure, plant_step
+from .faults import NONE, Faults, Rng, quantize
+from .trajectory import Reference
+
+
+@dataclass(frozen=True)
+class Run:
+    """One controller configuration of the paper's experiment."""
+    name: str
+    mode: tuple[float, float, float]    # (sacd, observer, extended) flags
+    label: str
+
+
+RUNS = (
+    Run("pid", MODES["pid"], "PID only"),
+    Run("sacd", MODES["sacd"], "SACD (6), P* only"),
+    Run("sacd_observer", MODES["sacd_observer"], "SACD (6) + observers"),
+    Run("extended_observer", MODES["extended_observer"], "extended SACD + observers"),
+)
+
+
+def log_columns(n: int) -> list[str]:
+    """Columns of a trajectory CSV (C harness and Python reference alike)."""
+    cols = ["t"]
+    for prefix in ("q", "x2", "I", "u", "P_star", "P_hat"):
+        cols += [f"{prefix}{i}" for i in range(n)]
+    return cols + ["p_x", "p_y", "p_z", "err_mm"]
+
+
+class Buffered:
+    """A CasADi function evaluated in place on preallocated numpy arrays (CasADi's buffer API:
+    the same evaluation, a fifth of the call overhead of ``f(*args)``)."""
+
+    def __init__(self, f: ca.Function):
+        self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        self._buf, self._trigger = f.buffer()
+        for i, a in enumerate(self.inputs):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.outputs):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self, *args):
+        for dst, src in zip(self.inputs, args):
+            dst[:] = src
+        self._trigger()
+        return self.outputs
+
+
+@dataclass(frozen=True)
+class LoopFunctions:
+    measure: ca.Function
+    controller: ca.Function
+    plant: ca.Function
+    gripper: ca.Function
+
+    @staticmethod
+    def of(setup: Setup) -> "LoopFunctions":
+        arm = setup.arm
+        return LoopFunctions(measure(arm), controller_step(arm, setup.controller), plant_step(arm, setup.scenario),
+                             gripper_position(arm))
+
+
+def initial_plant_state(setup: Setup, ref: Reference) -> np.ndarray:
+    """The plant at rest on the reference's first point, with the current that holds it there."""
+    q0 = ref.q[0]
+    return np.concatenate([q0, np.zeros(setup.arm.n), holding_current(setup.arm, setup.scenario, q0)])
+
+
+def voltage_limit(c: Controller, faults: Faults) -> float:
+    """The amplifier limit in force (V): the scenario's, else the arm file's; 0 means none."""
+    if faults.voltage_limit > 0:
+        return faults.voltage_limit
+    return 0.0 if math.isinf(c.voltage_limit) else c.voltage_limit
+
+
+def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None = None,
+             recorder=None, faults: Faults = NONE) -> np.ndarray:
+    """Closed loop over the whole reference; returns the log, one row per control period.
+    ``recorder(k, inputs, outputs)``, if given, sees every controller_step call."""
+    fns = fns or LoopFunctions.of(setup)
+    sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
+    plant, gripper = Buffered(fns.plant), Buffered(fns.gripper)
+    n, sc, f = setup.arm.n, setup.scenario, faults
+    ts = setup.controller.control_period
+    dt = ts / sc.plant_substeps
+    rng = Rng(f.seed)
+    u_limit = voltage_limit(setup.controller, f)
+    x = initial_plant_state(setup, ref)
+    state, mode = np.zeros(3 * n), np.array(run.mode)
+    u_prev = held = None
+    log = np.empty((len(ref.t), len(log_columns(n))))
+    for k, t in enumerate(ref.t):
+        q_true, x2_true, i_true = (v.copy() for v in sensors(x))
+        q, x2, current = q_true.copy(), x2_true.copy(), i_true.copy()
+        if f.encoder_counts > 0:
+            q = np.array([quantize(v, f.encoder_counts) for v in q])
+        if f.noise_x2 > 0:
+            x2 = x2 + np.array([f.noise_x2 * rng.normal() for _ in range(n)])
+        if f.noise_current > 0:
+            current = current + np.array([f.noise_current * rng.normal() for _ in range(n)])
+        if f.stuck_periods > 0 and held is not None and f.stuck_start <= t < f.stuck_start + f.stuck_periods * ts:
+            q, x2, current = held
+        held = (q, x2, current)
+        inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit)
+        u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
+        if recorder is not None:
+            recorder(k, inputs, (u, state, p_star, p_hat))
+        p = gripper(q_true)[0]
+        d = p - ref.p[k]
+        err = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * 1e3   # the C harness's order
+        log[k] = np.concatenate([[t], q_true, x2_true, i_true, u, p_star, p_hat, p, [err]])
+        scale = sc.friction_step_scale if t >= sc.friction_step_time else 1.0
+        if f.friction_step2_time > 0 and t >= f.friction_step2_time:
+            scale = scale * f.friction_step2_scale
+        payload = f.payload_mass if f.payload_mass > 0 and t >= f.payload_time else 0.0
+        step_dt = dt
+        if f.jitter > 0:
+            late = f.jitter * rng.uniform() * ts
+            x = plant(x, u if u_prev is None else u_prev, scale, late, payload)[0].copy()
+            step_dt = (ts - late) / sc.plant_substeps
+        for _ in range(sc.plant_substeps):
+            x = plant(x, u, scale, step_dt, payload)[0].copy()
+        u_prev = u
+    return log

@@ -1,0 +1,79 @@
+"""The C harness in the loop, set up once for every command that needs it.
+
+``prepare_loop`` computes the reference (first: an unreachable path writes nothing), generates
+the model's C, builds ``c_harness/`` against it with CMake, writes the reference table, and reads
+it back, so that the Python reference and the C harness start from the same doubles.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..description.settings import Setup
+from ..export.catalog import all_exports
+from ..export.render import render, write
+from ..paths import C_HARNESS
+from ..progress import QUIET, Progress
+from ..tools import require, run, run_checked
+from .closed_loop import Run, initial_plant_state
+from .faults import NONE, Faults
+from .harness_io import read_log, read_reference, write_reference, write_scenario
+from .trajectory import Reference, reference
+
+
+def build_harness(model_dir: Path, name: str, build_dir: Path, flags: str = "", build_type: str = "Release") -> Path:
+    """Configure and build c_harness/ against a generated model folder; returns the executable."""
+    require("cmake", "gcc")
+    options = [f"-DCMAKE_C_FLAGS={flags}", f"-DCMAKE_EXE_LINKER_FLAGS={flags}"] if flags else []
+    run_checked(["cmake", "-S", C_HARNESS, "-B", build_dir, f"-DCMAKE_BUILD_TYPE={build_type}",
+                 f"-DMODEL_DIR={Path(model_dir).resolve()}", f"-DMODEL_NAME={name}", *options],
+                "configuring the harness")
+    run_checked(["cmake", "--build", build_dir, "--parallel", "2"], "building the harness")
+    return Path(build_dir) / "uwharness"
+
+
+def run_harness(exe: Path, ref_csv: Path, scenario: Path, out: Path) -> str:
+    """Run the C harness; returns what it printed (its loop and total times)."""
+    proc = run([exe, ref_csv, scenario, out])
+    if proc.returncode != 0:
+        raise RuntimeError(f"harness run {Path(scenario).name} failed (exit {proc.returncode}): {proc.stderr.strip()}")
+    return proc.stdout
+
+
+@dataclass(frozen=True)
+class Loop:
+    """A built harness with its reference table, ready to run scenarios."""
+    setup: Setup
+    folder: Path          # where scenarios, logs, the model and the build live
+    exe: Path
+    ref_csv: Path
+    ref: Reference        # as read back from ref_csv
+    x0: np.ndarray        # initial plant state
+
+    def run_c(self, run_: Run, stem: str, faults: Faults = NONE, extra: str = "") -> np.ndarray:
+        """One scenario in the C harness; returns its log (also left in ``stem``.csv)."""
+        scenario = self.folder / f"{stem}.scenario"
+        write_scenario(scenario, self.setup, run_, self.x0, faults)
+        if extra:
+            scenario.write_text(scenario.read_text() + extra)
+        run_harness(self.exe, self.ref_csv, scenario, self.folder / f"{stem}.csv")
+        return read_log(self.folder / f"{stem}.csv")[1]
+
+
+def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double") -> Loop:
+    progress("inverse kinematics of the reference path")
+    ref = reference(setup)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    name = setup.arm.name
+    model = folder / "generated" / (name if precision == "double" else f"{name}_{precision}")
+    progress(f"generating C for {name} into {model}")
+    write(render(setup, all_exports(setup), precision), model)
+    progress("building the C harness (CMake)")
+    exe = build_harness(model, name, (folder / f"build_{precision}").resolve())
+    ref_csv = folder / "reference.csv"
+    write_reference(ref_csv, setup.arm, ref)
+    ref = read_reference(ref_csv)
+    return Loop(setup, folder, exe, ref_csv, ref, initial_plant_state(setup, ref))

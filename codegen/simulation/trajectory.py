@@ -1,0 +1,181 @@
+"""The paper's reference trajectory (section 6) as a joint-space table.
+
+The gripper follows ``y = A sin(k x) + y0, z = z0`` in the path frame (base frame shifted by
+``path_origin``) at the constant path speed V, starting and ending at rest: the path speed rises
+as ``V (3 s^2 - 2 s^3)``, s = t / ramp, over ``ramp`` seconds and falls the same way at the end, so
+the acceleration is continuous. ``x(t)`` integrates ``x' = v / sqrt(1 + y'(x)^2)`` with RK4 at the
+control period; x'' follows analytically, so position, velocity and acceleration are consistent.
+Joint references: Newton's method on the forward kinematics (warm-started from the previous
+sample), ``qd = J^-1 p'``, ``qdd = J^-1 (p'' - J' qd)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..description.settings import Setup
+from ..model.dynamics import gripper_jacobian
+
+IK_TOL = 1e-12        # m, Newton stops below this position residual
+IK_MAX_ITER = 20
+NEWTON_STEPS = 3     # per sample, from the second-order predictor
+
+
+class TrajectoryError(ValueError):
+    """The path cannot be followed (out of reach, singular, or too long for the duration)."""
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The reference table: one row per control period."""
+    t: np.ndarray       # (K,) s
+    q: np.ndarray       # (K, n) rad | m
+    qd: np.ndarray      # (K, n)
+    qdd: np.ndarray     # (K, n)
+    p: np.ndarray       # (K, 3) m, gripper reference in the base frame
+
+    def matrix(self) -> np.ndarray:
+        return np.column_stack([self.t, self.q, self.qd, self.qdd, self.p])
+
+
+def path_speed(t, total, speed, ramp):
+    """Path speed (m/s) and its derivative at time t for a path of length ``total``."""
+    t_stop = total / speed + ramp   # each ramp gives up speed * ramp / 2 of distance
+    if t <= 0 or t >= t_stop:
+        return 0.0, 0.0
+    for tau, sign in ((t / ramp, 1.0), ((t_stop - t) / ramp, -1.0)):
+        if tau < 1.0:
+            return speed * (3 * tau ** 2 - 2 * tau ** 3), sign * speed * (6 * tau - 6 * tau ** 2) / ramp
+    return speed, 0.0
+
+
+def _path_length(sc, samples=200001) -> float:
+    x = np.linspace(sc.x_start, sc.x_end, samples)
+    dy = sc.amplitude * sc.wavenumber * np.cos(sc.wavenumber * x)
+    f = np.sqrt(1 + dy ** 2)
+    return float(np.sum((f[1:] + f[:-1]) / 2 * np.diff(x)))
+
+
+def fk_functions(setup: Setup) -> tuple[ca.Function, ca.Function]:
+    """The gripper point p(q) (m) and its Jacobian dp/dq, as CasADi functions of q."""
+    q = ca.SX.sym("q", setup.arm.n)
+    p, jac = gripper_jacobian(setup.arm, q)
+    return ca.Function("fk", [q], [p]), ca.Function("fk_jacobian", [q], [jac])
+
+
+def cartesian(setup: Setup, times: np.ndarray):
+    """Path-frame x(t) and base-frame p, p', p'' (m, m/s, m/s^2), each (K, 3)."""
+    sc = setup.scenario
+    total = _path_length(sc)
+    direction = 1.0 if sc.x_end >= sc.x_start else -1.0
+    a, k = sc.amplitude, sc.wavenumber
+
+    def x_rate(x, t):
+        v, _ = path_speed(t, total, sc.speed, sc.ramp)
+        return direction * v / math.sqrt(1 + (a * k * math.cos(k * x)) ** 2)
+
+    xs, x = np.empty(len(times)), sc.x_start
+    dt = times[1] - times[0]
+    for i, t in enumerate(times):
+        xs[i] = x
+        k1 = x_rate(x, t)
+        k2 = x_rate(x + dt / 2 * k1, t + dt / 2)
+        k3 = x_rate(x + dt / 2 * k2, t + dt / 2)
+        k4 = x_rate(x + dt * k3, t + dt)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    speeds = np.array([path_speed(t, total, sc.speed, sc.ramp) for t in times])
+    dy, ddy = a * k * np.cos(k * xs), -a * k * k * np.sin(k * xs)
+    sigma = np.sqrt(1 + dy ** 2)
+    xd = direction * speeds[:, 0] / sigma
+    xdd = direction * speeds[:, 1] / sigma - speeds[:, 0] ** 2 * dy * ddy / sigma ** 4
+    origin = np.array(sc.path_origin)
+    p = np.column_stack([xs, a * np.sin(k * xs) + sc.offset, np.full_like(xs, sc.height)]) + origin
+    pd = np.column_stack([xd, dy * xd, np.zeros_like(xs)])
+    pdd = np.column_stack([xdd, ddy * xd ** 2 + dy * xdd, np.zeros_like(xs)])
+    return xs, p, pd, pdd
+
+
+def _ik_fold(setup: Setup, steps: int, ts: float) -> ca.Function:
+    """One CasADi fold over the whole table: per sample, Newton from the predicted posture, then
+    qd and qdd; the predictor ``q + ts qd + ts^2/2 qdd`` is carried to the next sample."""
+    n = setup.arm.n
+    q_pred, target = ca.SX.sym("q_pred", n), ca.SX.sym("target", 9)
+    p, pd, pdd = target[:3], target[3:6], target[6:]
+    q_sym = ca.SX.sym("q", n)
+    fk_f, jac_f = fk_functions(setup)
+    q = q_pred
+    for _ in range(NEWTON_STEPS):
+        q = q + ca.solve(jac_f(q), p - fk_f(q))
+    jac = jac_f(q)
+    qd = ca.solve(jac, pd)
+    qd_sym = ca.SX.sym("qd", n)
+    jdot_qd = ca.Function("jdot_qd", [q_sym, qd_sym],
+                          [ca.jtimes(ca.mtimes(jac_f(q_sym), qd_sym), q_sym, qd_sym)])(q, qd)
+    qdd = ca.solve(jac, pdd - jdot_qd)
+    residual = ca.norm_2(p - fk_f(q))
+    step = ca.Function("ik_step", [q_pred, target],
+                       [q + ts * qd + 0.5 * ts ** 2 * qdd, ca.vertcat(q, qd, qdd, residual)])
+    return step.mapaccum("ik", steps)
+
+
+def initial_posture(setup: Setup, target: np.ndarray) -> np.ndarray:
+    """IK of the first point from a few elbow-up guesses; angles wrapped to (-pi, pi]."""
+    arm = setup.arm
+    fk, jac = fk_functions(setup)
+    best = None
+    for q1 in np.linspace(-np.pi, np.pi, 8, endpoint=False):
+        guess = np.array([q1, -0.6, 0.6] + [0.0] * (arm.n - 3))[: arm.n]
+        try:
+            q = _newton(fk, jac, guess, target)
+        except TrajectoryError:
+            continue
+        q = np.where([l.joint == "revolute" for l in arm.links], np.angle(np.exp(1j * q)), q)
+        cond = np.linalg.cond(np.array(jac(q)))
+        if best is None or cond < best[0]:
+            best = (cond, q)
+    if best is None:
+        raise TrajectoryError(f"the path's first point {target} is out of the arm's reach")
+    return best[1]
+
+
+def _newton(fk, jac, q, target):
+    for _ in range(IK_MAX_ITER):
+        r = target - np.array(fk(q)).ravel()
+        if np.linalg.norm(r) < IK_TOL:
+            return q
+        q = q + np.linalg.lstsq(np.array(jac(q)), r, rcond=None)[0]
+    raise TrajectoryError(f"inverse kinematics did not converge at p = {target} (out of reach?)")
+
+
+def reference(setup: Setup) -> Reference:
+    """The joint-space reference table at the control period, from t = 0 to the duration."""
+    arm, sc, ts = setup.arm, setup.scenario, setup.controller.control_period
+    steps = int(round(sc.duration / ts))
+    times = np.arange(steps + 1) * ts
+    total = _path_length(sc)
+    if total / sc.speed + sc.ramp > sc.duration:
+        raise TrajectoryError(f"scenario.duration {sc.duration} s is shorter than the path "
+                              f"({total:.3f} m at {sc.speed} m/s takes {total / sc.speed + sc.ramp:.3f} s)")
+    if arm.n != 3:
+        raise TrajectoryError(f"the paper's trajectory positions a point: it needs a 3-joint arm, not {arm.n}")
+    _, p, pd, pdd = cartesian(setup, times)
+    q0 = initial_posture(setup, p[0])
+    _, rows = _ik_fold(setup, len(times), ts)(q0, np.column_stack([p, pd, pdd]).T)
+    rows = np.array(rows).T
+    n = arm.n
+    residual = rows[:, 3 * n].max()
+    if not residual < 1e-9:
+        raise TrajectoryError(f"inverse kinematics lost the path (residual {residual:.2e} m): "
+                              "out of reach or through a singularity")
+    jac_cond = _worst_condition(setup, rows[::100, :n])
+    if jac_cond > 1e6:
+        raise TrajectoryError(f"the path passes a kinematic singularity (Jacobian condition {jac_cond:.2e})")
+    return Reference(times, rows[:, :n], rows[:, n:2 * n], rows[:, 2 * n:3 * n], p)
+
+
+def _worst_condition(setup: Setup, qs: np.ndarray) -> float:
+    _, jac = fk_functions(setup)
+    return max(np.linalg.cond(np.array(jac(q))) for q in qs)
