@@ -85,15 +85,15 @@ def closed_loop_speed(setup: Setup, tmp: Path) -> dict:
     loops, totals = [], []
     for _ in range(5):
         printed = run_harness(loop.exe, loop.ref_csv, scen, loop.folder / "speed.csv")
-        loop, total = map(float, re.search(r"loop ([\d.]+) s, total ([\d.]+) s", printed).groups())
-        loops.append(loop)
-        totals.append(total)
+        loop_s, total_s = map(float, re.search(r"loop ([\d.]+) s, total ([\d.]+) s", printed).groups())
+        loops.append(loop_s)
+        totals.append(total_s)
     fns = LoopFunctions.of(setup)
     t0 = time.perf_counter()
     simulate(setup, ref, RUNS[3], fns)
     py = time.perf_counter() - t0
     c, c_total = float(np.median(loops)), float(np.median(totals))
-    return {"simulated_s": sim_seconds, "control_rate_hz": 1 / arm.controller.control_period,
+    return {"simulated_s": sim_seconds, "control_rate_hz": 1 / setup.controller.control_period,
             "c_loop_s": c, "c_total_s": c_total, "python_loop_s": py, "c_real_time_factor": sim_seconds / c,
             "c_real_time_factor_with_io": sim_seconds / c_total,
             "python_real_time_factor": sim_seconds / py, "c_over_python": py / c,

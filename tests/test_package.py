@@ -1,0 +1,80 @@
+"""The package installs like any other: a wheel built from a clean copy of the checkout, installed
+into a fresh virtual environment, generates C and answers --version from an unrelated folder."""
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+import codegen
+
+from tools import REPO
+
+
+def _clean_copy(dest):
+    """What a fresh clone has: the files git tracks plus new ones it does not ignore."""
+    listed = subprocess.run(["git", "-C", str(REPO), "ls-files", "--cached", "--others", "--exclude-standard"],
+                            capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout")
+    for name in listed.stdout.splitlines():
+        src = REPO / name
+        if src.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def _run(cmd, **kw):
+    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
+    assert proc.returncode == 0, f"{' '.join(map(str, cmd))} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(venv python, console script) of a fresh venv with the wheel installed."""
+    root = tmp_path_factory.mktemp("wheel")
+    src = _clean_copy(root / "src")
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", src])
+    wheel = next((root / "dist").glob("uwcodegen-*.whl"))
+    venv = root / "venv"
+    _run([sys.executable, "-m", "venv", venv])
+    python, script = venv / "bin" / "python", venv / "bin" / "uwcodegen"
+    # dependencies from the index (or pip's cache), the package from the wheel only
+    _run([python, "-m", "pip", "install", "-q", "--disable-pip-version-check", wheel],
+         env={**os.environ, "PIP_NO_INPUT": "1"})
+    return wheel, python, script
+
+
+def test_wheel_carries_templates_c_sources_and_default_arm(installed):
+    names = set(zipfile.ZipFile(installed[0]).namelist())
+    for needed in ("codegen/templates/model.in.h", "codegen/templates/model.in.c", "codegen/c_harness/harness.c",
+                   "codegen/c_harness/CMakeLists.txt", "codegen/firmware/m4f/main.c", "codegen/bench/bench_model.c",
+                   "codegen/description/arms/puma3.toml"):
+        assert needed in names, f"the wheel lacks {needed}"
+
+
+def test_installed_package_generates_from_any_folder(installed, tmp_path):
+    _, python, _ = installed
+    where = _run([python, "-c", "import codegen; print(codegen.__file__)"], cwd=tmp_path).stdout.strip()
+    assert str(tmp_path.parent) not in where or "venv" in where, where
+    assert str(REPO) not in where, f"the venv imports the checkout, not the wheel: {where}"
+    out = tmp_path / "X"
+    _run([python, "-m", "codegen", "generate", "--out", out], cwd=tmp_path)
+    assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "puma3.c", "puma3.h", "puma3_casadi.c",
+                                                     "puma3_casadi.h"]
+    committed = REPO / "generated" / "puma3" / "puma3.h"
+    assert (out / "puma3.h").read_text() == committed.read_text(), "the wheel generates what the checkout does"
+
+
+def test_console_script_version_and_help(installed, tmp_path):
+    _, _, script = installed
+    version = _run([script, "--version"], cwd=tmp_path).stdout.strip()
+    assert version == f"uwcodegen {codegen.__version__} (uwcodegen)", version
+    usage = _run([script, "--help"], cwd=tmp_path).stdout
+    assert usage.startswith("usage: uwcodegen"), usage.splitlines()[0]
+    assert "``" not in usage, "help shows raw reST markup"
+    assert "python -m codegen" in _run([installed[1], "-m", "codegen", "--help"], cwd=tmp_path).stdout
