@@ -22,6 +22,19 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(uwharness PRIVATE -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion)
 endif()
 
+# Optional: the PLC controller in the loop. ST_SHIM is a C file from codegen.embedded.plc that wraps
+# the matiec-compiled NAME_controller block; ST_INCLUDES holds matiec's lib/C and its output folder.
+set(ST_SHIM "" CACHE FILEPATH "C shim around a matiec-compiled controller block (empty: the C controller)")
+set(ST_INCLUDES "" CACHE STRING "include folders of the shim (matiec lib/C; iec2c output)")
+if(ST_SHIM)
+  add_library(st_controller OBJECT "${ST_SHIM}")
+  target_include_directories(st_controller PRIVATE ${ST_INCLUDES})
+  target_link_libraries(st_controller PRIVATE ${MODEL_NAME})
+  set_target_properties(st_controller PROPERTIES C_STANDARD 99 C_EXTENSIONS ON)   # matiec's C is GNU C
+  target_sources(uwharness PRIVATE $<TARGET_OBJECTS:st_controller>)
+  target_compile_definitions(uwharness PRIVATE HARNESS_ST_CONTROLLER)
+endif()
+
 set(T "${CMAKE_CURRENT_SOURCE_DIR}/tests")
 add_test(NAME short_scenario
          COMMAND uwharness ${T}/short_reference.csv ${T}/short.scenario ${CMAKE_CURRENT_BINARY_DIR}/short_out.csv)

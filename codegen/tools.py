@@ -10,6 +10,10 @@ from .paths import ToolMissing
 STRICT_C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 # added for single precision: no silent float <-> double promotion
 SINGLE_C_FLAGS = ("-Wdouble-promotion", "-Wfloat-conversion", "-Wconversion")
+# recommended for the generated code: libm's errno is never needed (square roots are taken of
+# fmax(., 0) only), and without this flag GCC keeps a libm call path at every sqrt (values are the
+# same either way; on the Cortex-M4F it is a fifth of controller_step's code)
+MATH_C_FLAGS = ("-fno-math-errno",)
 
 DEBIAN_PACKAGE = {"arm-none-eabi-gcc": "gcc-arm-none-eabi libnewlib-arm-none-eabi",
                   "arm-none-eabi-size": "binutils-arm-none-eabi", "arm-none-eabi-nm": "binutils-arm-none-eabi",

@@ -8,20 +8,22 @@
  * Units are SI: rad (revolute) or m (prismatic) joint positions, rad/s, rad/s^2, N m or N,
  * V, A. Vectors are contiguous arrays; matrices are column-major. Nothing here allocates,
  * nothing keeps state between calls (state lives in the caller's arrays), and nothing depends
- * on more than <math.h>. Real type: {{ real }}.
+ * on more than <math.h> (and the freestanding <stddef.h> for NULL). Real type: {{ real }}.
  *
  * Each function NAME comes in two forms:
  *   NAME_eval(inputs..., outputs..., w)  flat form: one pointer per input and output, in the
- *       order listed, and a caller-owned work array of NAME_WORK_SIZE reals, e.g.
+ *       order listed, and a work array of NAME_WORK_SIZE reals (unused today, kept for the
+ *       interface), e.g.
  *         static {{ name }}_real w[{{ prefix }}_CONTROLLER_STEP_WORK_SIZE];
- *       Outputs may alias inputs (each output is written only after every input was read),
- *       so a state can be updated in place. Outputs must not alias each other. Returns 0.
- *   NAME(arg, res, iw, w, mem)           CasADi's calling convention (arg/res: pointer arrays of
- *       NAME_SZ_ARG / NAME_SZ_RES entries; iw: NAME_SZ_IW ints; w: NAME_SZ_W reals; mem: 0).
- *       A null res entry skips that output. Outputs must NOT alias inputs in this form.
- *       NAME_SZ_* may be 0: size arrays for this form with NAME_SZ_* + 1.
+ *       Every pointer must be valid. Returns 0.
+ *   NAME(arg, res, iw, w, mem)           CasADi's calling convention: arg/res are arrays of
+ *       NAME_SZ_ARG / NAME_SZ_RES pointers (a null arg entry reads zeros, a null res entry skips
+ *       that output); iw, w and mem are unused (NAME_SZ_IW = NAME_SZ_W = 0). Returns 0.
+ *   In both forms outputs may alias inputs (every output is stored after the last input is
+ *   read), so a state can be updated in place; outputs must not alias each other.
  *
- * Builds warning-free with {{ strict_flags }} (C99).
+ * Builds warning-free with {{ strict_flags }} (C99). Recommended: {{ math_flags }}
+ * (no square root here ever sees a negative number; without it GCC keeps a libm call at each one).
  */
 #ifndef {{ guard }}
 #define {{ guard }}
@@ -78,7 +80,7 @@ typedef casadi_real {{ name }}_real;
 {% for p in f.outputs %}
  *   res[{{ loop.index0 }}] {{ "%-7s"|format(p.name) }} [{{ p.shape }}] {{ p.unit }}: {{ p.doc }}
 {% endfor %}
- * cost: {{ f.n_instructions }} CasADi instructions; {{ f.n_locals }} {{ real }} locals on the stack
+ * cost: {{ f.n_instructions }} CasADi instructions; {{ f.n_locals }} {{ real }} locals
  */
 #define {{ f.macro }}_WORK_SIZE {{ f.work_size }}
 #define {{ f.macro }}_SZ_ARG {{ f.sz_arg }}

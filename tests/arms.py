@@ -111,3 +111,34 @@ def pinocchio_model(d: dict):
         model.appendBodyToJoint(parent, inertia, body)
         prev = row
     return model
+
+
+def to_toml(d: dict) -> str:
+    """Minimal TOML writer for the test dicts (tables, arrays of tables, scalars, lists)."""
+    def val(v):
+        if isinstance(v, str):
+            return f'"{v}"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        return repr(v)
+    lines, tables = [], []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            tables.append((f"[{k}]", v))
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            tables += [(f"[[{k}]]", t) for t in v]
+        else:
+            lines.append(f"{k} = {val(v)}")
+    for head, t in tables:
+        lines.append(head)
+        sub = []
+        for k, v in t.items():
+            if isinstance(v, dict):
+                sub.append((k, v))
+            else:
+                lines.append(f"{k} = {val(v)}")
+        for k, v in sub:
+            lines.append(f"{k} = {{ " + ", ".join(f"{a} = {val(b)}" for a, b in v.items()) + " }")
+    return "\n".join(lines) + "\n"

@@ -10,40 +10,9 @@ import tomllib
 import codegen
 from codegen import ArmFileError, load_arm
 
-from arms import default_dict
+from arms import default_dict, to_toml as _toml
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
-
-
-def _toml(d: dict) -> str:
-    """Minimal TOML writer for the test dicts (tables, arrays of tables, scalars, lists)."""
-    def val(v):
-        if isinstance(v, str):
-            return f'"{v}"'
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        return repr(v)
-    lines, tables = [], []
-    for k, v in d.items():
-        if isinstance(v, dict):
-            tables.append((f"[{k}]", v))
-        elif isinstance(v, list) and v and isinstance(v[0], dict):
-            tables += [(f"[[{k}]]", t) for t in v]
-        else:
-            lines.append(f"{k} = {val(v)}")
-    for head, t in tables:
-        lines.append(head)
-        sub = []
-        for k, v in t.items():
-            if isinstance(v, dict):
-                sub.append((k, v))
-            else:
-                lines.append(f"{k} = {val(v)}")
-        for k, v in sub:
-            lines.append(f"{k} = {{ " + ", ".join(f"{a} = {val(b)}" for a, b in v.items()) + " }")
-    return "\n".join(lines) + "\n"
 
 
 def _write(tmp_path, d):
@@ -144,8 +113,7 @@ def test_cli_generates_for_another_arm(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "codegen", "generate", str(path), "--out", str(out)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "cartesian4.c", "cartesian4.h",
-                                                     "cartesian4_casadi.c", "cartesian4_casadi.h"]
+    assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "cartesian4.c", "cartesian4.h"]
 
 
 def test_standard_dh_conversion_of_com():

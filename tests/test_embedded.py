@@ -1,5 +1,6 @@
 """Embedded target: single precision without promotion, the emulated Cortex-M4F run, the report."""
 import json
+import os
 import re
 import subprocess
 import sys
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.embedded.costs import M4F
+from codegen.embedded.costs import DEVIATIONS, M4F
 from codegen.embedded.firmware import build_firmware, run_qemu
 from codegen.embedded.vectors import SP_TOL, record_vectors, write_vectors_header
 from codegen.simulation.compare import error_stats
@@ -24,6 +25,8 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
 FLOAT_LIBM = {"sinf", "cosf", "tanf", "tanhf", "sqrtf", "fabsf", "fmaxf", "fminf", "expf", "logf", "atan2f"}
 VECTORS = 1000
+FLASH_GOAL_BYTES = 8192        # float controller_step on the M4F (CasADi's C: 10068 B)
+INSTRUCTIONS_GOAL = 1938       # per emulated float controller_step (CasADi's C: 1938)
 MAX_SKIPPED = 10               # sign-ambiguous vectors (float rounding flips sign(e)) tolerated
 FLOAT_LOOP_ERR_MM = 0.25       # |gripper error, float loop - double loop|, every step after the settle time
 # During the start from rest the drives pass x2 = 0, where float and double may disagree on the
@@ -133,3 +136,13 @@ def test_report_command(tmp_path):
     assert rep["firmware"]["float"]["controller_step_instructions"] < rep["firmware"]["double"]["controller_step_instructions"]
     sa = rep["static_analysis"]
     assert sum(sa["misra_after"].values()) < sum(sa["misra_before"].values())
+    for key in ("misra_all_double", "misra_all_float"):
+        undocumented = set(sa[key]) - set(DEVIATIONS)
+        assert not undocumented, f"{key}: MISRA findings outside the deviation table: {sorted(undocumented)}"
+    assert sa["gcc_analyzer_all_double"] == sa["gcc_analyzer_all_float"] == 0
+    step = rep["functions"]["float"]["puma3_controller_step"]
+    assert step["flash_bytes"] <= FLASH_GOAL_BYTES, f"float controller_step {step['flash_bytes']} B > {FLASH_GOAL_BYTES}"
+    assert rep["firmware"]["float"]["controller_step_instructions"] <= INSTRUCTIONS_GOAL
+    if os.environ.get("CI"):
+        blocks = rep["plc"]["blocks"]
+        assert "puma3_controller_step" in blocks and all(b["st_ns"] > 0 and b["c_ns"] > 0 for b in blocks.values())

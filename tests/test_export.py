@@ -1,4 +1,5 @@
-"""Generated C: strict compile, loaded back, agrees with in-process CasADi; generated/ not stale."""
+"""Generated C: emitted from CasADi's instruction list, strict compile, loaded back, bit-identical to
+in-process CasADi and to CasADi's own code generator; generated/ not stale."""
 import ctypes
 import subprocess
 
@@ -8,7 +9,9 @@ import pytest
 
 import codegen
 from codegen.commands.generate import default_folder
+from codegen.export.c_source import casadi_reference
 from codegen.export.catalog import all_exports
+from codegen.export.ir import UnsupportedOperation, kernel
 from codegen.export.render import render, write
 
 from cbuild import compile_shared
@@ -16,7 +19,7 @@ from tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
-C_REL_TOL = 1e-12     # |C - CasADi| / max(1, max|CasADi|), per output
+C_VS_CASADI_TOL = 0.0     # the same IEEE operations in the same order: bit for bit
 STATES = 50
 
 
@@ -27,63 +30,111 @@ def built(tmp_path_factory):
     exports = all_exports(setup)
     write(render(setup, exports), out)
     lib = compile_shared(out, out / "libpuma3.so")
-    return setup.arm, exports, lib
+    return setup, exports, ctypes.CDLL(str(lib))
 
 
-def _random_inputs(f, rng, zero_velocity):
+def random_inputs(f, rng, zero_velocity):
     args = []
     for i in range(f.n_in()):
-        name = f.name_in(i)
-        x = rng.uniform(-2, 2, f.size_in(i))
-        if zero_velocity and name in ("qd", "v0", "w0", "dw0", "a0"):
-            x = np.zeros(f.size_in(i))
+        x = rng.uniform(-2, 2, f.numel_in(i))
+        if zero_velocity and f.name_in(i) in ("qd", "v0", "w0", "dw0", "a0"):
+            x = np.zeros(f.numel_in(i))
         args.append(x)
     return args
 
 
-def test_generated_c_matches_casadi(built):
-    arm, exports, lib = built
+def call_flat(dll, f, args):
+    """NAME_fn_eval(inputs..., outputs..., w) through ctypes, as a C caller uses it."""
+    c_in = [(ctypes.c_double * len(a))(*a) for a in args]
+    c_out = [(ctypes.c_double * f.numel_out(i))() for i in range(f.n_out())]
+    work = (ctypes.c_double * 1)()
+    assert getattr(dll, f"{f.name()}_eval")(*c_in, *c_out, work) == 0
+    return [np.array(o[:]) for o in c_out]
+
+
+def casadi_outputs(f, args):
+    out = f(*args)
+    out = out if isinstance(out, (list, tuple)) else [out]
+    return [np.array(o).ravel(order="F") for o in out]
+
+
+def test_generated_c_equals_casadi_bit_for_bit(built):
+    setup, exports, dll = built
     rng = np.random.default_rng(42)
     for e in exports:
         f = e.function
-        c = ca.external(f.name(), str(lib))
-        worst = 0.0
         for k in range(STATES):
-            args = _random_inputs(f, rng, zero_velocity=(k % 5 == 0))
-            ref = [np.array(r) for r in f(*args)] if f.n_out() > 1 else [np.array(f(*args))]
-            got = [np.array(r) for r in c(*args)] if f.n_out() > 1 else [np.array(c(*args))]
-            for j, (r, g) in enumerate(zip(ref, got)):
-                assert np.all(np.isfinite(g)), f"{f.name()} output {f.name_out(j)} not finite at state {k}"
-                err = np.abs(r - g).max() / max(1.0, np.abs(r).max())
-                worst = max(worst, err)
-                assert err <= C_REL_TOL, (f"{f.name()} output {f.name_out(j)}, state {k}: relative "
-                                          f"difference {err:.2e} > {C_REL_TOL:g}")
-        print(f"{f.name()}: worst relative C-vs-CasADi difference {worst:.1e}")
+            args = random_inputs(f, rng, zero_velocity=(k % 5 == 0))
+            for j, (ref, got) in enumerate(zip(casadi_outputs(f, args), call_flat(dll, f, args))):
+                assert np.all(np.isfinite(got)), f"{f.name()} output {f.name_out(j)} not finite at state {k}"
+                err = np.abs(ref - got).max()
+                assert err <= C_VS_CASADI_TOL, (f"{f.name()} output {f.name_out(j)}, state {k}: |C - CasADi| = "
+                                                f"{err:.3e} (> {C_VS_CASADI_TOL:g})")
 
 
-def test_flat_wrapper_matches(built):
-    """NAME_eval through ctypes, as a C caller would use it."""
-    arm, exports, lib = built
-    dll = ctypes.CDLL(str(lib))
+def test_generated_c_equals_casadis_own_code_generator(built, tmp_path):
+    """CasADi's C for the same functions, compiled with the same flags, loaded with casadi.external."""
+    setup, exports, dll = built
+    files = casadi_reference([e.function for e in exports], "reference")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    lib = tmp_path / "libreference.so"
+    proc = subprocess.run(["gcc", "-O2", "-fPIC", "-shared", "-o", str(lib), str(tmp_path / "reference.c"), "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rng = np.random.default_rng(7)
+    for e in exports:
+        f = e.function
+        ref_f = ca.external(f.name(), str(lib))
+        for k in range(10):
+            args = random_inputs(f, rng, zero_velocity=(k == 0))
+            for j, (ref, got) in enumerate(zip(casadi_outputs(ref_f, args), call_flat(dll, f, args))):
+                assert np.array_equal(ref, got), f"{f.name()} output {f.name_out(j)} differs from CasADi's C at {k}"
+
+
+def test_casadi_calling_convention_reads_null_inputs_as_zero_and_skips_null_outputs(built):
+    setup, exports, dll = built
+    f = codegen.inverse_dynamics(setup.arm)
     dbl3 = ctypes.c_double * 3
     q, qd, qdd = dbl3(0.1, -0.5, 0.9), dbl3(0.3, 0.2, -1.0), dbl3(1.0, 2.0, -3.0)
-    zero = dbl3(0, 0, 0)
     tau = dbl3()
-    assert dll.puma3_rnea_eval(q, qd, qdd, zero, zero, zero, zero, tau, None) == 0
-    ref = np.array(codegen.inverse_dynamics(arm)(q=list(q), qd=list(qd), qdd=list(qdd))["tau"]).ravel()
-    assert np.abs(np.array(tau[:]) - ref).max() <= C_REL_TOL * max(1.0, np.abs(ref).max())
+    args = (ctypes.POINTER(ctypes.c_double) * 7)(ctypes.cast(q, ctypes.POINTER(ctypes.c_double)),
+                                                   ctypes.cast(qd, ctypes.POINTER(ctypes.c_double)),
+                                                   ctypes.cast(qdd, ctypes.POINTER(ctypes.c_double)))
+    res = (ctypes.POINTER(ctypes.c_double) * 1)(ctypes.cast(tau, ctypes.POINTER(ctypes.c_double)))
+    assert dll.puma3_rnea(args, res, None, None, 0) == 0
+    ref = np.array(f(q=list(q), qd=list(qd), qdd=list(qdd))["tau"]).ravel()   # vehicle inputs zero
+    assert np.array_equal(np.array(tau[:]), ref)
+    res[0] = None
+    assert dll.puma3_rnea(args, res, None, None, 0) == 0, "a null output is skipped"
+
+
+def test_unknown_operation_is_refused_by_name():
+    x = ca.SX.sym("x")
+    f = ca.Function("uses_atan2", [x], [ca.atan2(x, 2.0)])
+    with pytest.raises(UnsupportedOperation, match=r"uses_atan2: CasADi operation OP_ATAN2"):
+        kernel(f)
+
+
+def test_structurally_zero_outputs_are_written_dense():
+    """An output with structural zeros (a sparse Jacobian) is emitted dense: the zeros are stores."""
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("sparse", [x], [ca.jacobian(ca.vertcat(x[0] ** 2, ca.sin(x[1])), x)])
+    assert not f.sparsity_out(0).is_dense()
+    k = kernel(f)
+    assert sorted(k.zeros) == [(0, 1), (0, 2)], k.zeros
+    assert {op.index for op in k.ops if op.code == "output"} == {0, 3}
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_generated_folder_is_up_to_date(precision):
     setup = codegen.default_setup()
-    arm = setup.arm
     files = render(setup, all_exports(setup), precision)
-    committed = REPO / default_folder(arm.name, precision)
+    committed = REPO / default_folder(setup.arm.name, precision)
     stale = [name for name, text in files.items()
              if not (committed / name).exists() or (committed / name).read_text() != text]
     extra = sorted(p.name for p in committed.iterdir() if p.name not in files)
-    assert not stale and not extra, (f"generated/{arm.name} is stale ({stale}) or has extra files ({extra}): "
+    assert not stale and not extra, (f"generated/{setup.arm.name} is stale ({stale}) or has extra files ({extra}): "
                                      f"run `python -m codegen generate --precision {precision}` and commit")
 
 
@@ -106,15 +157,15 @@ def test_cmake_builds_generated_library(tmp_path):
 def test_generated_code_uses_only_math_h(folder):
     for path in (REPO / "generated" / folder).glob("*.[ch]"):
         includes = [l.strip() for l in path.read_text().splitlines() if l.strip().startswith("#include")]
-        assert set(includes) <= {"#include <math.h>", '#include "puma3.h"', '#include "puma3_casadi.h"'}, \
+        assert set(includes) <= {"#include <math.h>", "#include <stddef.h>", '#include "puma3.h"'}, \
             f"{path.name}: {includes}"
         assert "malloc" not in path.read_text(), f"{path.name} mentions malloc"
 
 
 @pytest.mark.parametrize("folder", ["puma3", "puma3_float"])
 def test_no_static_mutable_state(folder):
-    """Reentrancy: every file-scope static object in the generated code is const."""
+    """Reentrancy: no file-scope or function-scope static object that is not const."""
     for path in (REPO / "generated" / folder).glob("*.c"):
         for line in path.read_text().splitlines():
-            if line.startswith("static ") and "(" not in line.split("=")[0]:
-                assert line.startswith("static const "), f"{path.name}: mutable static: {line}"
+            if line.strip().startswith("static ") and "(" not in line.split("=")[0]:
+                assert line.strip().startswith("static const "), f"{path.name}: mutable static: {line}"

@@ -101,7 +101,7 @@ def test_header_states_period_joints_and_modes():
     for mode in ("PID", "SACD", "SACD_OBSERVER", "EXTENDED_OBSERVER"):
         assert f"#define PUMA3_MODE_{mode} {{" in header
     assert "u_limit" in header and "0 or negative: no limit" in header
-    assert "Outputs may alias inputs" in header
+    assert "outputs may alias inputs" in header
 
 
 def test_example_firmware_loop_builds_and_runs(tmp_path):

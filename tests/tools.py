@@ -16,3 +16,17 @@ def require_tools(*tools):
     if os.environ.get("CI"):
         pytest.fail(f"CI must run this test, but {', '.join(missing)} is not installed (see .ci/run)")
     pytest.skip(f"not installed: {', '.join(missing)}")
+
+
+def require_matiec():
+    """matiec (iec2c) for the PLC tests: CI builds it (.ci/run); elsewhere the test is skipped with
+    the way to get it."""
+    from codegen.embedded.plc import find_matiec
+    from codegen.paths import ToolMissing
+    try:
+        return find_matiec()
+    except ToolMissing as exc:
+        how = "build it with ../shared/tools/build-matiec.sh and set UW_MATIEC to the prefix it prints"
+        if os.environ.get("CI"):
+            pytest.fail(f"CI must run the PLC tests: {exc}; {how}")
+        pytest.skip(f"{exc}; {how}")

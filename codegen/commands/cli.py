@@ -15,6 +15,7 @@ from pathlib import Path
 from ..version import __version__
 from ..description.reader import load_setup
 from ..description.schema import ArmFileError
+from ..export.ir import UnsupportedOperation
 from ..paths import DEFAULT_ARM, ToolMissing, UsageError
 
 DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive observer and correction "
@@ -58,7 +59,7 @@ def _out_dir(out: str) -> Path:
 
 def _cmd_generate(args) -> int:
     from .generate import generate
-    for path in generate(load(args.arm_file), args.out, args.precision):
+    for path in generate(load(args.arm_file), args.out, args.precision, args.target):
         print(f"wrote {path}")
     return 0
 
@@ -124,10 +125,13 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
         c.add_argument("--out", default=out_default, help=out_help)
         return c
 
-    g = command("generate", "generate C for an arm file", None,
-                "output folder (default: generated/<arm name>[_float] in the current folder)")
+    g = command("generate", "generate C (microcontroller) or Structured Text (PLC) for an arm file", None,
+                "output folder (default: generated/<arm name>[_st][_float] in the current folder)")
+    g.add_argument("--target", choices=("c", "st"), default="c",
+                   help="c: C99 (NAME.h, NAME.c, CMakeLists.txt); st: IEC 61131-3 Structured Text "
+                        "(NAME.st) and PLCopen TC6 XML (NAME.xml)")
     g.add_argument("--precision", choices=("double", "float"), default="double",
-                   help="C real type; float uses single-precision literals and libm only")
+                   help="real type: double / LREAL, or float / REAL (single-precision literals and libm only)")
     g.set_defaults(func=_cmd_generate)
     r = command("run", "the main job: generate, build, simulate the paper's runs in C and Python, compare, plot",
                 "results", "output folder (default: results)")
@@ -158,7 +162,7 @@ def main(argv=None, prog: str | None = None) -> int:
     args = parser(prog).parse_args(argv)
     try:
         return args.func(args)
-    except (ArmFileError, UsageError, TrajectoryError, ToolMissing) as exc:
+    except (ArmFileError, UsageError, TrajectoryError, ToolMissing, UnsupportedOperation) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (RuntimeError, subprocess.CalledProcessError) as exc:   # a build or a run that failed

@@ -5,18 +5,22 @@ from pathlib import Path
 
 from ..description.settings import Setup
 from ..export.catalog import all_exports
-from ..export.render import render, write
+from ..export.render import render, render_st, write
 from ..paths import UsageError
 
-
-def default_folder(name: str, precision: str) -> str:
-    """generated/<name> for double, generated/<name>_<precision> otherwise (relative to the cwd)."""
-    return str(Path("generated") / (name if precision == "double" else f"{name}_{precision}"))
+TARGETS = {"c": render, "st": render_st}    # C99 for a microcontroller, Structured Text for a PLC
 
 
-def generate(setup: Setup, out: str | Path | None, precision: str = "double") -> list[Path]:
-    """Generate the C of an arm into ``out`` (default generated/<name>); returns the written files."""
-    target = Path(out) if out else Path(default_folder(setup.arm.name, precision))
-    if target.exists() and not target.is_dir():
-        raise UsageError(f"--out {target}: exists and is not a folder; give a folder path")
-    return write(render(setup, all_exports(setup), precision), target)
+def default_folder(name: str, precision: str, target: str = "c") -> str:
+    """generated/<name>[_st][_float] (relative to the current folder)."""
+    parts = [name] + (["st"] if target == "st" else []) + ([precision] if precision != "double" else [])
+    return str(Path("generated") / "_".join(parts))
+
+
+def generate(setup: Setup, out: str | Path | None, precision: str = "double", target: str = "c") -> list[Path]:
+    """Generate an arm's code for a target into ``out`` (default: ``default_folder``); returns the
+    written files. Nothing is written when rendering fails."""
+    folder = Path(out) if out else Path(default_folder(setup.arm.name, precision, target))
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--out {folder}: exists and is not a folder; give a folder path")
+    return write(TARGETS[target](setup, all_exports(setup), precision), folder)

@@ -7,10 +7,14 @@ from pathlib import Path
 
 from ..description.settings import Setup
 from ..embedded.costs import M4F, firmware_run, function_costs, static_analysis
+from ..embedded.plc import compile_st, find_matiec, time_blocks
 from ..embedded.vectors import record_vectors
+from ..export.catalog import all_exports
+from ..export.opcount import op_counts
+from ..paths import ToolMissing
 from ..progress import Progress
 from ..simulation.trajectory import reference
-from ..tools import require
+from ..tools import MATH_C_FLAGS, require
 
 PRECISIONS = ("double", "float")
 
@@ -20,7 +24,7 @@ def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis
     """Everything into ``out`` (a .json file path); returns the report."""
     progress = progress or Progress()
     require("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
-    report = {"arm": setup.arm.name, "target": "Cortex-M4F (" + " ".join(M4F) + "), gcc -O2",
+    report = {"arm": setup.arm.name, "target": "Cortex-M4F (" + " ".join(M4F) + "), gcc -O2 " + " ".join(MATH_C_FLAGS),
               "functions": {}, "firmware": {}}
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
@@ -35,10 +39,25 @@ def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis
         if analysis:
             progress("static analysis (cppcheck MISRA C:2012, gcc -fanalyzer)")
             report["static_analysis"] = static_analysis(setup, tmp)
+        progress("PLC: Structured Text compiled by matiec, timed against the C")
+        report["plc"] = plc_costs(setup, tmp / "plc")
     report["seconds"] = round(progress.elapsed(), 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")
     return report
+
+
+def plc_costs(setup: Setup, folder: Path) -> dict:
+    """Per function block: operations by kind and host time of the matiec-compiled LREAL block as a
+    ratio to the generated double C (both gcc -O2); without matiec, why it is missing."""
+    try:
+        build = compile_st(setup, folder, "double", matiec=find_matiec())
+    except ToolMissing as exc:
+        print(f"note: the PLC section is skipped: {exc}")
+        return {"skipped": str(exc)}
+    times = time_blocks(build, folder)
+    ops = {e.function.name(): op_counts(e.function) for e in all_exports(setup) if not e.simulation_only}
+    return {"compiler": "matiec iec2c, then gcc -O2 (host)", "blocks": {k: {**times[k], "ops": ops[k]} for k in times}}
 
 
 def print_report(report: dict) -> None:
@@ -50,6 +69,9 @@ def print_report(report: dict) -> None:
     for precision, r in report["firmware"].items():
         print(f"M4F emulated controller_step ({precision}): {r['controller_step_instructions']} instructions, "
               f"{r['vectors']} vectors, {r['failures']} failures, worst relative {r['worst_relative_difference']:.2e}")
+    for name, b in report.get("plc", {}).get("blocks", {}).items():
+        print(f"PLC block {name:26s} {b['ops']['total']:5d} ops  ST {b['st_ns']:8.1f} ns  C {b['c_ns']:8.1f} ns  "
+              f"ratio {b['st_over_c']:.2f}")
     if "static_analysis" in report:
         sa = report["static_analysis"]
         print(f"MISRA C:2012 findings ({sa['function']}): before {sum(sa['misra_before'].values())}, "

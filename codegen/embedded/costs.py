@@ -11,38 +11,42 @@ from __future__ import annotations
 
 import re
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ..description.settings import Setup
-from ..export.c_source import work_sizes
+from ..export.c_source import casadi_reference
 from ..export.catalog import all_exports
 from ..export.opcount import op_counts
 from ..export.render import render, write
-from ..tools import SINGLE_C_FLAGS, STRICT_C_FLAGS, require, run
+from ..tools import MATH_C_FLAGS, SINGLE_C_FLAGS, STRICT_C_FLAGS, require, run
 from .firmware import build_firmware, run_qemu
 from .vectors import write_vectors_header
 
-M4F = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
+M4F = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]   # with -O2 and MATH_C_FLAGS
 PRECISIONS = ("double", "float")
-POINTER_BYTES, INT_BYTES = 4, 8       # M4: 32-bit pointers; casadi_int is long long
 ANALYZED = "controller_step"          # the function a firmware engineer flashes
 
 
 def _sections(obj: Path) -> dict[str, int]:
+    """Bytes per kind (text, rodata, data, bss) and per named section (e.g. text.NAME_fn_eval)."""
     out = run(["arm-none-eabi-size", "-A", obj]).stdout
     sizes = Counter()
     for name, size in re.findall(r"^(\.\S+)\s+(\d+)", out, re.M):
         for kind in ("text", "rodata", "data", "bss"):
             if name == f".{kind}" or name.startswith(f".{kind}."):
                 sizes[kind] += int(size)
+                if name != f".{kind}":
+                    sizes[name[1:]] += int(size)
     return dict(sizes)
 
 
-def _stack(su: Path, entry: str) -> int:
-    """Entry point's frame plus the largest frame of a static function it may call."""
+def _stack(su: Path, name: str) -> int:
+    """Worst stack of a call: the flat entry's frame, or the CasADi-convention entry's frame plus
+    the flat entry it calls (libm excluded)."""
     frames = {m[0]: int(m[1]) for m in re.findall(r":([\w.]+)\s+(\d+)\s+\w+", su.read_text())}
-    callees = [v for k, v in frames.items() if "casadi_f" in k]
-    return frames.get(entry, 0) + (max(callees) if callees else 0)
+    flat = frames.get(f"{name}_eval", 0)
+    return max(flat, frames.get(name, 0) + flat)
 
 
 def function_costs(setup: Setup, precision: str, tmp: Path) -> dict[str, dict]:
@@ -55,21 +59,24 @@ def function_costs(setup: Setup, precision: str, tmp: Path) -> dict[str, dict]:
         folder = tmp / precision / f.name()
         files = render(setup, [e], precision)
         write(files, folder)
-        sizes = work_sizes(files[f"{name}_casadi.c"], f.name())
         obj = folder / "f.o"
         flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if precision == "float" else ())
-        proc = run(["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-ffunction-sections", "-fdata-sections",
-                    "-fstack-usage", "-c", f"{name}_casadi.c", "-o", obj], cwd=folder)
+        compile_ = ["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-ffunction-sections", "-fdata-sections",
+                    "-fstack-usage", "-c", f"{name}.c"]
+        proc = run([*compile_, *MATH_C_FLAGS, "-o", obj], cwd=folder)
         if proc.returncode != 0:
             raise RuntimeError(f"{f.name()} ({precision}) does not compile for the M4F:\n{proc.stderr}")
         sec = _sections(obj)
+        run([*compile_, "-o", folder / "errno.o"], cwd=folder)          # the same without MATH_C_FLAGS
+        with_errno = _sections(folder / "errno.o")
         undefined = sorted(set(re.findall(r"U (\S+)", run(["arm-none-eabi-nm", "-u", obj]).stdout)))
         costs[f.name()] = {
             "flash_bytes": sec.get("text", 0) + sec.get("rodata", 0),
+            "flash_bytes_eval": sec.get(f"text.{f.name()}_eval", 0),
+            "flash_bytes_with_math_errno": with_errno.get("text", 0) + with_errno.get("rodata", 0),
             "ram_bytes": sec.get("data", 0) + sec.get("bss", 0),
             "stack_bytes": _stack(folder / "f.su", f.name()),
-            "work_bytes": (sizes["sz_arg"] + sizes["sz_res"]) * POINTER_BYTES + sizes["sz_iw"] * INT_BYTES
-            + sizes["sz_w"] * real_bytes,
+            "work_bytes": real_bytes,          # the flat form's w[NAME_WORK_SIZE = 1]
             "ops": op_counts(f),
             "undefined_symbols": undefined,
         }
@@ -102,15 +109,43 @@ def _analyzer(src_dir: Path) -> int:
     return len(re.findall(r"warning: .*\[-Wanalyzer", proc.stderr))
 
 
+# MISRA C:2012 rules the generated C deviates from, and why (the README's deviation table)
+DEVIATIONS = {
+    "misra-c2012-2.3": "the header's NAME_real typedef is for the caller's declarations, unused inside the library",
+    "misra-c2012-2.5": "the header's macros (port sizes, work sizes, period, modes, version) are for the caller, "
+                       "unused inside the library",
+    "misra-c2012-8.7": "every function is the library's external interface, called from the user's translation units",
+}
+
+
+def _reference_folder(setup: Setup, exports, folder: Path) -> Path:
+    """CasADi's own C for the same functions (single precision), as CasADi writes it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in casadi_reference([e.function for e in exports], f"{setup.arm.name}_casadi", "float").items():
+        (folder / name).write_text(text)
+    return folder
+
+
 def static_analysis(setup: Setup, tmp: Path) -> dict:
+    """MISRA C:2012 (cppcheck addon) and gcc -fanalyzer findings: CasADi's own C for controller_step
+    (before), the emitted controller_step, and all the generated C in both precisions."""
     require("cppcheck")
-    export = [e for e in all_exports(setup) if e.function.name().endswith(ANALYZED)]
-    after, before = tmp / "sa_after", tmp / "sa_before"
-    write(render(setup, export, "float"), after)
-    write(render(setup, export, "float", raw=True), before)
-    for d in (after, before):
-        for name in ("CMakeLists.txt",):
-            (d / name).unlink()
-    return {"function": f"{setup.arm.name}_{ANALYZED}", "precision": "float",
-            "misra_before": _misra(before), "misra_after": _misra(after),
-            "gcc_analyzer_before": _analyzer(before), "gcc_analyzer_after": _analyzer(after)}
+    exports = all_exports(setup)
+    step = [e for e in exports if e.function.name().endswith(ANALYZED)]
+    before = _reference_folder(setup, step, tmp / "sa_before")
+    folders = {"after": (tmp / "sa_after", step, "float"), "all_double": (tmp / "sa_all_double", exports, "double"),
+               "all_float": (tmp / "sa_all_float", exports, "float")}
+    for folder, chosen, precision in folders.values():
+        write(render(setup, chosen, precision), folder)
+        (folder / "CMakeLists.txt").unlink()
+    result = {"function": f"{setup.arm.name}_{ANALYZED}", "precision": "float",
+              "gcc_analyzer_before": _analyzer(before)}
+    with ThreadPoolExecutor(max_workers=2) as pool:     # cppcheck's addon takes ~2 min per full model
+        misra = {key: pool.submit(_misra, folder) for key, (folder, _, _) in [("before", (before, 0, 0)),
+                                                                               *folders.items()]}
+        for key, job in misra.items():
+            result[f"misra_{key}"] = job.result()
+    for key, (folder, _, _) in folders.items():
+        result[f"gcc_analyzer_{key}"] = _analyzer(folder)
+    result["deviations"] = DEVIATIONS
+    return result

@@ -83,7 +83,7 @@ def drive_exports(setup: Setup) -> list[Export]:
                 Port("friction_scale", "-", "multiplies k_v and M_fr (1 before the friction step)"),
                 Port("dt", "s", "step"),
                 Port("payload", "kg", "point mass held at the gripper point (0: none)")),
-               (Port("x_next", "-", "plant state after dt"),)),
+               (Port("x_next", "-", "plant state after dt"),), simulation_only=True),
         Export(measure(arm), "sensors: plant state -> measurements",
                (Port("x", "-", "plant state (q, qd, I), as plant_step"),),
                (Port("q", "rad | m", "joint positions"), X2, CURRENT)),

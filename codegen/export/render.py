@@ -1,11 +1,10 @@
 """Export: CasADi functions -> the files of one generated model folder, all or nothing.
 
-Layout of ``DIR`` for an arm named ``NAME``:
-  NAME_casadi.c   CasADi's generated code (internal symbols prefixed ``NAME_casadi_``)
-  NAME_casadi.h   CasADi's declarations of it (included by NAME_casadi.c)
-  NAME.c          flat wrappers ``NAME_<fn>_eval(inputs..., outputs..., work)`` (template)
-  NAME.h          the header: every function's inputs/outputs with sizes and units (template)
-  CMakeLists.txt  a static library target ``NAME`` (template)
+Layout of ``DIR`` for an arm named ``NAME`` (C target):
+  NAME.c          every function, ``NAME_<fn>_eval(inputs..., outputs..., work)`` and CasADi's calling
+                  convention ``NAME_<fn>(arg, res, iw, w, mem)``, emitted from the IR (c_emitter)
+  NAME.h          the header: every function's inputs/outputs with sizes and units
+  CMakeLists.txt  a static library target ``NAME``
 The templates (``templates/*.in.*``) hold no logic beyond loops over what ``render`` prepares.
 """
 from __future__ import annotations
@@ -23,8 +22,10 @@ from ..description.model import Arm, joint_units
 from ..description.settings import Setup
 from ..model.drives import MODES
 from ..paths import TEMPLATES
-from ..tools import STRICT_C_FLAGS
-from .c_source import casadi_source, work_sizes
+from ..tools import MATH_C_FLAGS, STRICT_C_FLAGS
+from .c_emitter import c_function, c_literal
+from .ir import kernel
+from .st_emitter import controller_block, st_function_block, st_type, tanh_function
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,7 @@ class Export:
     summary: str
     inputs: tuple[Port, ...]
     outputs: tuple[Port, ...]
+    simulation_only: bool = False     # not for a controller target (the plant): no PLC block
 
 
 def check_ports(e: Export) -> None:
@@ -68,18 +70,13 @@ def _port_view(f: ca.Function, i: int, port: Port, output: bool) -> dict:
                 shape=f"{rows}" if cols == 1 else f"{rows}x{cols} (column-major)")
 
 
-def _function_view(e: Export, src: str) -> dict:
+def _function_view(e: Export, precision: str) -> dict:
     f = e.function
-    sizes = work_sizes(src, f.name())
     return dict(name=f.name(), macro=f.name().upper(), summary=e.summary,
                 inputs=[_port_view(f, i, p, False) for i, p in enumerate(e.inputs)],
                 outputs=[_port_view(f, i, p, True) for i, p in enumerate(e.outputs)],
-                n_instructions=f.n_instructions(), n_locals=f.sz_w(), work_size=max(1, sizes["sz_w"]),
-                **sizes)
-
-
-def _real_literal(value: float, real: str) -> str:
-    return repr(float(value)) + ("f" if real == "float" else "")
+                n_instructions=f.n_instructions(), n_locals=f.sz_w(), work_size=1,
+                sz_arg=f.n_in(), sz_res=f.n_out(), sz_iw=0, sz_w=0, c=c_function(kernel(f), precision))
 
 
 def _joints_view(arm: Arm) -> list[dict]:
@@ -88,29 +85,65 @@ def _joints_view(arm: Arm) -> list[dict]:
             for i, (link, u) in enumerate(zip(arm.links, map(joint_units, arm.links)))]
 
 
-def render(setup: Setup, exports: list[Export], precision: str = "double", raw: bool = False) -> dict[str, str]:
-    """File name -> contents, nothing written. ``raw`` keeps CasADi's text unrewritten."""
+def _environment(autoescape: bool = False) -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
+                              keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=autoescape)
+
+
+def _header_context(setup: Setup) -> dict:
+    arm = setup.arm
+    return dict(name=arm.name, version=__version__, casadi_version=ca.__version__, arm_file=Path(arm.source).name,
+                arm_sha256=arm.sha256)
+
+
+def _comment(text: str) -> str:
+    """Text that cannot close or open a Structured Text comment."""
+    return text.replace("(*", "( *").replace("*)", "* )")
+
+
+def render_st(setup: Setup, exports: list[Export], precision: str = "double") -> dict[str, str]:
+    """NAME.st (Structured Text: FUNCTION / FUNCTION_BLOCK declarations only) and NAME.xml (the same
+    POUs as PLCopen TC6 XML 2.01); nothing written. Simulation-only functions are left out."""
+    for e in exports:
+        check_ports(e)
+    name, real = setup.arm.name, st_type(precision)
+    blocks = []
+    for e in (e for e in exports if not e.simulation_only):
+        docs = {p.name: _comment(f"{p.unit}: {p.doc}") for p in (*e.inputs, *e.outputs)}
+        blocks.append({**st_function_block(kernel(e.function), docs, name), "summary": _comment(e.summary)})
+    step = next((b for b in blocks if b["name"] == f"{name}_controller_step"), None)
+    controller = None if step is None else controller_block(
+        step, next(p["numel"] for p in step["inputs"] if p["c_name"] == "state"), name,
+        setup.controller.control_period, real)
+    renamed = sorted({f"{p['c_name']} -> {p['name']}" for b in blocks for p in (*b["inputs"], *b["outputs"])
+                      if p["name"] != p["c_name"]})
+    helpers = [tanh_function(name, real)] if any(b["uses_tanh"] for b in blocks) else []
+    context = dict(_header_context(setup), real=real, blocks=blocks, controller=controller, helpers=helpers,
+                   renamed=renamed, precision_option="" if precision == "double" else f" --precision {precision}")
+    return {f"{name}.st": _environment().get_template("model.in.st").render(context),
+            f"{name}.xml": _environment(autoescape=True).get_template("model.in.xml").render(context)}
+
+
+def render(setup: Setup, exports: list[Export], precision: str = "double") -> dict[str, str]:
+    """File name -> contents of the C target, nothing written."""
     for e in exports:
         check_ports(e)
     arm, period = setup.arm, setup.controller.control_period
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
-                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    env = _environment()
     real = "double" if precision == "double" else "float"
-    source, casadi_header = casadi_source([e.function for e in exports], f"{arm.name}_casadi", real, raw)
     period_ns = period * 1e9
-    context = dict(name=arm.name, guard=f"{arm.name.upper()}_H", prefix=arm.name.upper(), real=real,
-                   real_is_double=int(real == "double"), version=__version__, casadi_version=ca.__version__,
-                   arm_file=Path(arm.source).name, arm_sha256=arm.sha256, n_joints=arm.n,
+    context = dict(_header_context(setup), guard=f"{arm.name.upper()}_H", prefix=arm.name.upper(), real=real,
+                   real_is_double=int(real == "double"), n_joints=arm.n,
                    joints=_joints_view(arm), reference_header=",".join(reference_columns(arm)),
-                   control_period=_real_literal(period, real),
+                   control_period=c_literal(period, real),
+                   zeros=[c_literal(0.0, real)] * max(e.function.numel_in(i) for e in exports
+                                                      for i in range(e.function.n_in())),
                    control_period_ns=int(round(period_ns)) if abs(period_ns - round(period_ns)) < 1e-6 else None,
-                   modes=[dict(name=k.upper(), initialiser=", ".join(_real_literal(v, real) for v in m))
+                   modes=[dict(name=k.upper(), initialiser=", ".join(c_literal(v, real) for v in m))
                           for k, m in MODES.items()],
-                   strict_flags=" ".join(STRICT_C_FLAGS[1:]),
-                   functions=[_function_view(e, source) for e in exports])
+                   strict_flags=" ".join(STRICT_C_FLAGS[1:]), math_flags=" ".join(MATH_C_FLAGS),
+                   functions=[_function_view(e, real) for e in exports])
     return {
-        f"{arm.name}_casadi.c": source,
-        f"{arm.name}_casadi.h": casadi_header,
         f"{arm.name}.h": env.get_template("model.in.h").render(context),
         f"{arm.name}.c": env.get_template("model.in.c").render(context),
         "CMakeLists.txt": env.get_template("CMakeLists.in.txt").render(context),

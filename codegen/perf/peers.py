@@ -81,6 +81,6 @@ def pinocchio_cpp_times(arm: Arm, tmp: Path, repeats: int) -> dict | None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "pin_model.hpp").write_text(_pin_model_header(arm))
     exe = folder / "bench_pinocchio"
-    run_checked(["g++", "-O2", "-std=c++17", "-DNDEBUG", *PIN_DEFINES, f"-I{prefix / 'include'}", f"-I{EIGEN}",
+    run_checked(["g++", "-O2", "-fno-math-errno", "-std=c++17", "-DNDEBUG", *PIN_DEFINES, f"-I{prefix / 'include'}", f"-I{EIGEN}",
                  f"-I{folder}", BENCH_SOURCES / "bench_pinocchio.cpp", "-o", exe], "building the Pinocchio benchmark")
     return json.loads(run_checked([exe, repeats], "timing Pinocchio from C++").stdout)

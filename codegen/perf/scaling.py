@@ -2,14 +2,15 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
-import casadi as ca
 import jinja2
 import numpy as np
 
+from ..export.catalog import model_exports
 from ..export.opcount import op_counts
-from ..model.dynamics import inverse_dynamics
+from ..export.render import render, write
 from ..paths import BENCH_SOURCES, TEMPLATES
 from ..tools import run_checked
 from .opcounts import chain_setup
@@ -17,25 +18,25 @@ from .timing import C_FLAGS
 
 
 def scaling_grid(tmp: Path, joints, slices, repeats: int) -> list[dict]:
-    entries, functions = [], []
+    """Op count and C time (the product's emitter, -O2) of the inverse dynamics per (n, N)."""
+    folder = tmp / "scaling"
+    entries, sources = [], []
     for n in joints:
         for s in slices:
-            f = inverse_dynamics(chain_setup(n, s).arm)
+            setup = chain_setup(n, s)
             name = f"scal_n{n}_s{s}"
-            functions.append(ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(),
-                                         {"cse": True}))
-            entries.append({"name": name, "n": n, "slices": s, "ops": op_counts(functions[-1])["total"]})
-    cg = ca.CodeGenerator("scaling_casadi.c", {"with_header": True})
-    for f in functions:
-        cg.add(f)
-    folder = tmp / "scaling"
-    folder.mkdir(parents=True, exist_ok=True)
-    cg.generate(str(folder) + "/")
+            setup = replace(setup, arm=replace(setup.arm, name=name))
+            rnea_export = model_exports(setup.arm)[0]
+            write(render(setup, [rnea_export]), folder / name)
+            sources.append(folder / name / f"{name}.c")
+            entries.append({"name": f"{name}_rnea_eval", "header": f"{name}.h", "n": n, "slices": s,
+                            "ops": op_counts(rnea_export.function)["total"]})
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), trim_blocks=True, lstrip_blocks=True)
     (folder / "bench_scaling.c").write_text(env.get_template("bench_scaling.in.c").render(entries=entries))
     exe = folder / "bench_scaling"
-    run_checked(["gcc", *C_FLAGS.split(), "-D_POSIX_C_SOURCE=199309L", f"-I{BENCH_SOURCES}", "-o", exe,
-                 folder / "bench_scaling.c", folder / "scaling_casadi.c", "-lm"], "building the scaling benchmark")
+    includes = [f"-I{BENCH_SOURCES}", *(f"-I{src.parent}" for src in sources)]
+    run_checked(["gcc", *C_FLAGS.split(), "-D_POSIX_C_SOURCE=199309L", *includes, "-o", exe,
+                 folder / "bench_scaling.c", *sources, "-lm"], "building the scaling benchmark")
     out = run_checked([exe, repeats], "timing the scaling grid").stdout
     times = {(r["n"], r["slices"]): r["ns"] for r in map(json.loads, out.splitlines())}
     for e in entries:

@@ -23,7 +23,7 @@ from ..simulation.harness import prepare_loop, run_harness
 from ..simulation.harness_io import write_scenario
 from ..tools import run_checked
 
-C_FLAGS = "-O2 -std=c99"
+C_FLAGS = "-O2 -std=c99 -fno-math-errno"     # bench/CMakeLists.txt and the Pinocchio build use the same
 TIMED = ("rnea", "mass_matrix", "forward_dynamics", "controller_step")
 
 
@@ -109,7 +109,7 @@ def generation_time(setup: Setup, tmp: Path) -> dict:
     folder = tmp / f"gen_{arm.name}"
     write(files, folder)
     t0 = time.perf_counter()
-    run_checked(["gcc", *C_FLAGS.split(), "-c", folder / f"{arm.name}_casadi.c", "-o", folder / "m.o"],
+    run_checked(["gcc", *C_FLAGS.split(), "-c", folder / f"{arm.name}.c", "-o", folder / "m.o"],
                 "compiling the generated C")
     return {"arm": arm.name, "n": arm.n, "slices": arm.slices, "generate_s": gen,
-            "compile_s": time.perf_counter() - t0, "c_bytes": len(files[f"{arm.name}_casadi.c"])}
+            "compile_s": time.perf_counter() - t0, "c_bytes": len(files[f"{arm.name}.c"])}

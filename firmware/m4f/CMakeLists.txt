@@ -11,9 +11,9 @@ set(VECTORS_DIR "" CACHE PATH "folder holding vectors.h")
 string(TOUPPER "${MODEL_NAME}" MODEL_UPPER)
 set(STRICT -std=c99 -Wall -Wextra -Wpedantic -Werror -Wdouble-promotion -Wfloat-conversion -Wconversion)
 
-add_library(model OBJECT "${MODEL_DIR}/${MODEL_NAME}_casadi.c" "${MODEL_DIR}/${MODEL_NAME}.c")
+add_library(model OBJECT "${MODEL_DIR}/${MODEL_NAME}.c")
 target_include_directories(model PUBLIC "${MODEL_DIR}")
-target_compile_options(model PRIVATE ${STRICT} -O2 -fstack-usage)
+target_compile_options(model PRIVATE ${STRICT} -O2 -fno-math-errno -fstack-usage)
 
 configure_file("${CMAKE_CURRENT_SOURCE_DIR}/../../c_harness/model_config.h.in" model_config.h @ONLY)
 add_executable(controller_test.elf main.c startup.c $<TARGET_OBJECTS:model>)

@@ -2,12 +2,12 @@
 cmake_minimum_required(VERSION 3.16)
 project(puma3 C)
 
-add_library(puma3 STATIC puma3_casadi.c puma3.c)
+add_library(puma3 STATIC puma3.c)
 target_include_directories(puma3 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(puma3 PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
                                             POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(puma3 PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_compile_options(puma3 PRIVATE -Wall -Wextra -Wpedantic -Werror -fno-math-errno)
 endif()
 find_library(MATH_LIBRARY m)
 if(MATH_LIBRARY)

@@ -8,20 +8,22 @@
  * Units are SI: rad (revolute) or m (prismatic) joint positions, rad/s, rad/s^2, N m or N,
  * V, A. Vectors are contiguous arrays; matrices are column-major. Nothing here allocates,
  * nothing keeps state between calls (state lives in the caller's arrays), and nothing depends
- * on more than <math.h>. Real type: float.
+ * on more than <math.h> (and the freestanding <stddef.h> for NULL). Real type: float.
  *
  * Each function NAME comes in two forms:
  *   NAME_eval(inputs..., outputs..., w)  flat form: one pointer per input and output, in the
- *       order listed, and a caller-owned work array of NAME_WORK_SIZE reals, e.g.
+ *       order listed, and a work array of NAME_WORK_SIZE reals (unused today, kept for the
+ *       interface), e.g.
  *         static puma3_real w[PUMA3_CONTROLLER_STEP_WORK_SIZE];
- *       Outputs may alias inputs (each output is written only after every input was read),
- *       so a state can be updated in place. Outputs must not alias each other. Returns 0.
- *   NAME(arg, res, iw, w, mem)           CasADi's calling convention (arg/res: pointer arrays of
- *       NAME_SZ_ARG / NAME_SZ_RES entries; iw: NAME_SZ_IW ints; w: NAME_SZ_W reals; mem: 0).
- *       A null res entry skips that output. Outputs must NOT alias inputs in this form.
- *       NAME_SZ_* may be 0: size arrays for this form with NAME_SZ_* + 1.
+ *       Every pointer must be valid. Returns 0.
+ *   NAME(arg, res, iw, w, mem)           CasADi's calling convention: arg/res are arrays of
+ *       NAME_SZ_ARG / NAME_SZ_RES pointers (a null arg entry reads zeros, a null res entry skips
+ *       that output); iw, w and mem are unused (NAME_SZ_IW = NAME_SZ_W = 0). Returns 0.
+ *   In both forms outputs may alias inputs (every output is stored after the last input is
+ *   read), so a state can be updated in place; outputs must not alias each other.
  *
- * Builds warning-free with -Wall -Wextra -Wpedantic -Werror (C99).
+ * Builds warning-free with -Wall -Wextra -Wpedantic -Werror (C99). Recommended: -fno-math-errno
+ * (no square root here ever sees a negative number; without it GCC keeps a libm call at each one).
  */
 #ifndef PUMA3_H
 #define PUMA3_H
@@ -77,7 +79,7 @@ typedef casadi_real puma3_real;
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] tau     [3] N m | N: joint torques (revolute) | forces (prismatic)
- * cost: 898 CasADi instructions; 110 float locals on the stack
+ * cost: 898 CasADi instructions; 110 float locals
  */
 #define PUMA3_RNEA_WORK_SIZE 1
 #define PUMA3_RNEA_SZ_ARG 7
@@ -114,7 +116,7 @@ int puma3_rnea_eval(
  *   arg[5] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] M       [3x3 (column-major)] kg m^2 | kg m | kg: mass matrix, symmetric
- * cost: 206 CasADi instructions; 27 float locals on the stack
+ * cost: 206 CasADi instructions; 27 float locals
  */
 #define PUMA3_MASS_MATRIX_WORK_SIZE 1
 #define PUMA3_MASS_MATRIX_SZ_ARG 6
@@ -149,7 +151,7 @@ int puma3_mass_matrix_eval(
  *   arg[5] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] h       [3] N m | N: bias torques / forces
- * cost: 892 CasADi instructions; 109 float locals on the stack
+ * cost: 892 CasADi instructions; 109 float locals
  */
 #define PUMA3_BIAS_WORK_SIZE 1
 #define PUMA3_BIAS_SZ_ARG 6
@@ -185,7 +187,7 @@ int puma3_bias_eval(
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] qdd     [3] rad/s^2 | m/s^2: joint accelerations
- * cost: 1119 CasADi instructions; 129 float locals on the stack
+ * cost: 1119 CasADi instructions; 129 float locals
  */
 #define PUMA3_FORWARD_DYNAMICS_WORK_SIZE 1
 #define PUMA3_FORWARD_DYNAMICS_SZ_ARG 7
@@ -217,7 +219,7 @@ int puma3_forward_dynamics_eval(
  *   arg[0] q       [3] rad | m: joint positions (revolute | prismatic)
  * outputs:
  *   res[0] p       [3] m: gripper point in the base frame
- * cost: 58 CasADi instructions; 14 float locals on the stack
+ * cost: 58 CasADi instructions; 14 float locals
  */
 #define PUMA3_GRIPPER_WORK_SIZE 1
 #define PUMA3_GRIPPER_SZ_ARG 1
@@ -248,7 +250,7 @@ int puma3_gripper_eval(
  *   res[1] state_next [9] -: controller state for the next period (same layout)
  *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
  *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 972 CasADi instructions; 99 float locals on the stack
+ * cost: 972 CasADi instructions; 99 float locals
  */
 #define PUMA3_CONTROLLER_STEP_WORK_SIZE 1
 #define PUMA3_CONTROLLER_STEP_SZ_ARG 9
@@ -296,7 +298,7 @@ int puma3_controller_step_eval(
  *   res[0] x2_hat_next [3] rad/s: next speed estimate
  *   res[1] d_f_next [3] rad/s^2: next filtered switching term
  *   res[2] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 93 CasADi instructions; 12 float locals on the stack
+ * cost: 93 CasADi instructions; 12 float locals
  */
 #define PUMA3_OBSERVER_STEP_WORK_SIZE 1
 #define PUMA3_OBSERVER_STEP_SZ_ARG 5
@@ -333,7 +335,7 @@ int puma3_observer_step_eval(
  *   arg[5] extended [1] -: 1: also cancel back-EMF and rotor inertia, 0: eq. (6) as printed
  * outputs:
  *   res[0] u       [3] V: amplifier input voltages
- * cost: 63 CasADi instructions; 10 float locals on the stack
+ * cost: 63 CasADi instructions; 10 float locals
  */
 #define PUMA3_SACD_VOLTAGE_WORK_SIZE 1
 #define PUMA3_SACD_VOLTAGE_SZ_ARG 6
@@ -368,7 +370,7 @@ int puma3_sacd_voltage_eval(
  * outputs:
  *   res[0] u_hat   [3] V: PID voltage
  *   res[1] integral_next [3] rad s: updated integral
- * cost: 55 CasADi instructions; 9 float locals on the stack
+ * cost: 55 CasADi instructions; 9 float locals
  */
 #define PUMA3_PID_WORK_SIZE 1
 #define PUMA3_PID_SZ_ARG 5
@@ -402,7 +404,7 @@ int puma3_pid_eval(
  *   arg[4] payload [1] kg: point mass held at the gripper point (0: none)
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 4958 CasADi instructions; 215 float locals on the stack
+ * cost: 4958 CasADi instructions; 215 float locals
  */
 #define PUMA3_PLANT_STEP_WORK_SIZE 1
 #define PUMA3_PLANT_STEP_SZ_ARG 5
@@ -432,7 +434,7 @@ int puma3_plant_step_eval(
  *   res[0] q       [3] rad | m: joint positions
  *   res[1] x2      [3] rad/s: motor rotor speeds (measured)
  *   res[2] I       [3] A: armature currents (measured)
- * cost: 22 CasADi instructions; 2 float locals on the stack
+ * cost: 22 CasADi instructions; 2 float locals
  */
 #define PUMA3_MEASURE_WORK_SIZE 1
 #define PUMA3_MEASURE_SZ_ARG 1

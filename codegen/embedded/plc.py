@@ -1,0 +1,130 @@
+"""The PLC target checked with a real IEC 61131-3 compiler: matiec (``iec2c``, the compiler inside
+Beremiz and OpenPLC) turns NAME.st into C; a generated driver compares every function block with
+the C function of the same name, or times both; a shim puts the compiled NAME_controller block into
+the C harness's closed loop.
+
+matiec is found from ``UW_MATIEC`` (its install prefix: ``iec2c`` and ``lib/``) or ``iec2c`` on PATH.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+
+from ..description.settings import Setup
+from ..export.catalog import all_exports
+from ..export.render import render, render_st, write
+from ..export.st_emitter import st_name
+from ..paths import BENCH_SOURCES, TEMPLATES, ToolMissing
+from ..tools import run_checked
+
+VELOCITY_PORTS = ("qd", "v0", "w0", "dw0", "a0")
+HOW_TO_GET = ("matiec (iec2c) not found: build it from the Beremiz project's matiec sources "
+              "(autoreconf -i && ./configure && make) and set UW_MATIEC to the folder holding iec2c and lib/")
+
+
+@dataclass(frozen=True)
+class Matiec:
+    iec2c: Path
+    lib: Path            # the standard library iec2c reads (-I), with C headers in lib/C
+
+
+def find_matiec() -> Matiec:
+    prefix = os.environ.get("UW_MATIEC")
+    candidates = [Path(prefix)] if prefix else []
+    if shutil.which("iec2c"):
+        candidates.append(Path(shutil.which("iec2c")).resolve().parent)
+    for folder in candidates:
+        if (folder / "iec2c").exists() and (folder / "lib" / "C" / "iec_std_lib.h").exists():
+            return Matiec(folder / "iec2c", folder / "lib")
+    raise ToolMissing(HOW_TO_GET + (f" (UW_MATIEC={prefix} has no iec2c and lib/C)" if prefix else ""))
+
+
+@dataclass(frozen=True)
+class PlcBuild:
+    """Generated C and ST of one arm and precision, and matiec's C of the ST."""
+    setup: Setup
+    exports: tuple
+    precision: str
+    c_dir: Path
+    st_dir: Path
+    iec_dir: Path
+    matiec: Matiec
+
+
+def compile_st(setup: Setup, folder: Path, precision: str = "double", exports=None,
+               matiec: Matiec | None = None) -> PlcBuild:
+    """Generate C and ST into ``folder`` (every export of the arm unless ``exports`` is given) and
+    compile the ST with iec2c."""
+    matiec = matiec or find_matiec()
+    name, exports = setup.arm.name, tuple(exports or all_exports(setup))
+    c_dir, st_dir, iec_dir = folder / "c", folder / "st", folder / "iec"
+    write(render(setup, exports, precision), c_dir)
+    write(render_st(setup, exports, precision), st_dir)
+    iec_dir.mkdir(parents=True, exist_ok=True)
+    run_checked([matiec.iec2c, "-I", matiec.lib, "-T", iec_dir, st_dir / f"{name}.st"], f"iec2c on {name}.st")
+    return PlcBuild(setup, exports, precision, c_dir, st_dir, iec_dir, matiec)
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
+                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+
+
+def _blocks(exports) -> list[dict]:
+    """Each PLC block as the driver sees it: matiec's upper-case struct and member names."""
+    def port(name, numel, velocity=False):
+        return {"member": st_name(name).upper(), "numel": numel, "velocity": int(velocity)}
+    blocks = []
+    for e in exports:
+        if e.simulation_only:
+            continue
+        f = e.function
+        blocks.append({"name": f.name(), "st_type": f.name().upper(),
+                       "inputs": [port(f.name_in(i), f.numel_in(i), f.name_in(i) in VELOCITY_PORTS)
+                                  for i in range(f.n_in())],
+                       "outputs": [port(f.name_out(i), f.numel_out(i)) for i in range(f.n_out())]})
+    return blocks
+
+
+def _gcc(build: PlcBuild, sources: list[Path], exe: Path, extra: list[str] = ()) -> Path:
+    # matiec's C needs GNU extensions and is not warning-free: compiled as it comes, without -Werror
+    run_checked(["gcc", "-std=gnu99", "-O2", "-D_POSIX_C_SOURCE=199309L", f"-I{build.matiec.lib / 'C'}",
+                 f"-I{build.iec_dir}", f"-I{build.c_dir}", f"-I{BENCH_SOURCES}", *extra, "-o", exe, *sources,
+                 build.c_dir / f"{build.setup.arm.name}.c", "-lm"], "building the PLC driver")
+    return exe
+
+
+def driver(build: PlcBuild, folder: Path) -> Path:
+    """The compare/time driver of every block (see templates/plc_driver.in.c)."""
+    src = folder / "plc_driver.c"
+    src.write_text(_environment().get_template("plc_driver.in.c").render(
+        name=build.setup.arm.name, blocks=_blocks(build.exports), real_is_double=int(build.precision == "double")))
+    return _gcc(build, [src], folder / "plc_driver")
+
+
+def compare_blocks(build: PlcBuild, folder: Path, trials: int = 1000) -> dict[str, dict]:
+    """Per block: trials, how many agreed (bit for bit in double, 1e-5 in float), worst relative."""
+    out = run_checked([driver(build, folder), "compare", trials], "comparing ST with C").stdout
+    rows = [line.split() for line in out.splitlines()]
+    return {name: {"agree": int(same), "trials": int(n), "worst_relative": float(worst)} for name, same, n, worst in rows}
+
+
+def time_blocks(build: PlcBuild, folder: Path, repeats: int = 11) -> dict[str, dict]:
+    """Per block: ns per call of the matiec-compiled block and of the C function (gcc -O2, host)."""
+    out = run_checked([driver(build, folder), "time", repeats], "timing ST against C").stdout
+    return {name: {"st_ns": float(st), "c_ns": float(c), "st_over_c": float(st) / float(c)}
+            for name, st, c in (line.split() for line in out.splitlines())}
+
+
+def controller_shim(build: PlcBuild, folder: Path) -> Path:
+    """C source of st_controller_step: the compiled NAME_controller block behind controller_step's
+    signature (see templates/plc_shim.in.c), for the harness's ST_SHIM option."""
+    name = build.setup.arm.name
+    src = folder / "st_controller.c"
+    src.write_text(_environment().get_template("plc_shim.in.c").render(
+        name=name, controller=f"{name}_controller".upper(), n=build.setup.arm.n))
+    return src

@@ -1,0 +1,70 @@
+"""C99 from the intermediate form: a table from operation to expression, plus the function frame.
+
+Each kernel becomes the body of ``NAME_fn_eval`` (template ``model.in.c``): one local per CasADi
+work slot, one statement per operation, in CasADi's order, so the values equal CasADi's bit for
+bit. Outputs written before the last input is read go through locals and are stored at the end,
+so outputs may alias inputs. Single precision uses float literals and float libm only.
+"""
+from __future__ import annotations
+
+import math
+
+from .ir import Kernel, Op, UnsupportedOperation
+
+# {0}, {1}: operand locals; {one}, {zero}, {two}: real literals; {f}: the libm suffix ("" or "f")
+C_OPS = {
+    "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}", "div": "{0} / {1}", "neg": "-{0}",
+    "sq": "{0} * {0}", "twice": "{two} * {0}",
+    "sqrt": "sqrt{f}({0})", "sin": "sin{f}({0})", "cos": "cos{f}({0})", "tanh": "tanh{f}({0})",
+    "fabs": "fabs{f}({0})",
+    # sign(0) = 0 and sign(NaN) = NaN, as CasADi; fmax/fmin: the non-NaN operand wins, y on a tie
+    # (x86-64 libm's maxsd/minsd), without a libm call
+    "sign": "({0} < {zero}) ? -{one} : (({0} > {zero}) ? {one} : {0})",
+    "fmax": "(({0} > {1}) || ({1} != {1})) ? {0} : {1}",
+    "fmin": "(({0} < {1}) || ({1} != {1})) ? {0} : {1}",
+    "lt": "({0} < {1}) ? {one} : {zero}", "le": "({0} <= {1}) ? {one} : {zero}",
+    "eq": "({0} == {1}) ? {one} : {zero}", "ne": "({0} != {1}) ? {one} : {zero}",
+    "not": "({0} == {zero}) ? {one} : {zero}",
+    "and": "(({0} != {zero}) && ({1} != {zero})) ? {one} : {zero}",
+    "or": "(({0} != {zero}) || ({1} != {zero})) ? {one} : {zero}",
+    "if_else_zero": "({0} != {zero}) ? {1} : {zero}",
+}
+
+
+def c_literal(value: float, precision: str) -> str:
+    if not math.isfinite(value):
+        raise UnsupportedOperation(f"constant {value} has no C literal")
+    return repr(float(value)) + ("f" if precision == "float" else "")
+
+
+def _local(k: int) -> str:
+    return f"r{k}"
+
+
+def _statement(op: Op, kernel: Kernel, deferred: dict, tokens: dict, precision: str) -> str:
+    if op.code == "input":
+        return f"{_local(op.out)} = {kernel.inputs[op.port].name}[{op.index}];"
+    if op.code == "const":
+        return f"{_local(op.out)} = {c_literal(op.value, precision)};"
+    if op.code == "output":
+        target = deferred.get((op.port, op.index), f"{kernel.outputs[op.port].name}[{op.index}]")
+        return f"{target} = {_local(op.args[0])};"
+    if op.code not in C_OPS:
+        raise UnsupportedOperation(f"{kernel.name}: operation '{op.code}' has no C form")
+    return f"{_local(op.out)} = " + C_OPS[op.code].format(*map(_local, op.args), **tokens) + ";"
+
+
+def c_function(kernel: Kernel, precision: str) -> dict:
+    """What the template needs for one function: locals, statements, the final stores."""
+    tokens = {name: c_literal(v, precision) for name, v in (("one", 1.0), ("zero", 0.0), ("two", 2.0))}
+    tokens["f"] = "f" if precision == "float" else ""
+    last_input = kernel.last_input()
+    deferred = {(op.port, op.index): f"o{op.port}_{op.index}"
+                for k, op in enumerate(kernel.ops) if op.code == "output" and k < last_input}
+    body = [_statement(op, kernel, deferred, tokens, precision) for op in kernel.ops]
+    stores = [f"{kernel.outputs[p].name}[{e}] = {local};" for (p, e), local in deferred.items()]
+    stores += [f"{kernel.outputs[p].name}[{e}] = {tokens['zero']};" for p, e in kernel.zeros]
+    read = {op.port for op in kernel.ops if op.code == "input"}
+    unused = [p.name for i, p in enumerate(kernel.inputs) if i not in read]
+    return {"locals": [_local(k) for k in range(kernel.n_locals)] + list(deferred.values()),
+            "unused": unused, "body": body, "stores": stores}

@@ -1,0 +1,96 @@
+"""The intermediate form every emitter reads: a CasADi function as a flat list of operations.
+
+An SX function's algorithm (``Function.instruction_*``) is already a straight-line program over a
+work vector whose slots CasADi reuses: each instruction reads slots and writes one. ``Kernel``
+keeps exactly that — the same operations in the same order, so that every emitter reproduces
+CasADi's values bit for bit — plus the dense shape of every port. Structurally zero output
+entries (a sparse mass matrix, say) become explicit zeros: every port is dense.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+# CasADi opcode -> (IR name, number of operands). An opcode missing here is refused by name.
+OPCODES = {
+    ca.OP_ADD: ("add", 2), ca.OP_SUB: ("sub", 2), ca.OP_MUL: ("mul", 2), ca.OP_DIV: ("div", 2),
+    ca.OP_NEG: ("neg", 1), ca.OP_SQ: ("sq", 1), ca.OP_TWICE: ("twice", 1), ca.OP_SQRT: ("sqrt", 1),
+    ca.OP_SIN: ("sin", 1), ca.OP_COS: ("cos", 1), ca.OP_TANH: ("tanh", 1), ca.OP_FABS: ("fabs", 1),
+    ca.OP_SIGN: ("sign", 1), ca.OP_FMAX: ("fmax", 2), ca.OP_FMIN: ("fmin", 2),
+    ca.OP_LT: ("lt", 2), ca.OP_LE: ("le", 2), ca.OP_EQ: ("eq", 2), ca.OP_NE: ("ne", 2),
+    ca.OP_NOT: ("not", 1), ca.OP_AND: ("and", 2), ca.OP_OR: ("or", 2),
+    ca.OP_IF_ELSE_ZERO: ("if_else_zero", 2),
+}
+_OP_NAMES = {getattr(ca, k): k for k in dir(ca) if k.startswith("OP_")}
+
+
+class UnsupportedOperation(ValueError):
+    """A CasADi operation that no emitter implements (or that one emitter lacks)."""
+
+
+@dataclass(frozen=True)
+class Op:
+    """One statement: ``locals[out] = code(locals[args])``; input/output/const carry more."""
+    code: str                    # an OPCODES name, or "input", "output", "const"
+    out: int = -1                # local written (-1 for "output")
+    args: tuple[int, ...] = ()   # locals read
+    port: int = -1               # input or output port
+    index: int = -1              # dense (column-major) element of that port
+    value: float = 0.0           # the constant of "const"
+
+
+@dataclass(frozen=True)
+class PortShape:
+    name: str
+    numel: int                   # rows * cols, column-major
+
+
+@dataclass(frozen=True)
+class Kernel:
+    name: str
+    n_locals: int
+    inputs: tuple[PortShape, ...]
+    outputs: tuple[PortShape, ...]
+    ops: tuple[Op, ...]
+    zeros: tuple[tuple[int, int], ...]   # (output port, element) never computed: structurally 0
+
+    def codes(self) -> set[str]:
+        return {op.code for op in self.ops}
+
+    def last_input(self) -> int:
+        """Position of the last input read (-1 if none): outputs written later may alias inputs."""
+        return max((k for k, op in enumerate(self.ops) if op.code == "input"), default=-1)
+
+
+def _dense_index(sp: ca.Sparsity, nz: int) -> int:
+    return sp.row()[nz] + sp.size1() * sp.get_col()[nz]
+
+
+def kernel(f: ca.Function) -> Kernel:
+    """Read an SX function into the intermediate form; an unknown operation is an error naming it."""
+    if not f.is_a("SXFunction"):
+        raise TypeError(f"{f.name()}: the emitters read SX functions, not {f.class_name()}")
+    ops, written = [], set()
+    for k in range(f.n_instructions()):
+        code, args, outs = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if code == ca.OP_INPUT:
+            port, nz = args
+            ops.append(Op("input", out=outs[0], port=port, index=_dense_index(f.sparsity_in(port), nz)))
+        elif code == ca.OP_OUTPUT:
+            port, nz = outs
+            index = _dense_index(f.sparsity_out(port), nz)
+            written.add((port, index))
+            ops.append(Op("output", args=(args[0],), port=port, index=index))
+        elif code == ca.OP_CONST:
+            ops.append(Op("const", out=outs[0], value=float(f.instruction_constant(k))))
+        elif code in OPCODES:
+            name, arity = OPCODES[code]
+            ops.append(Op(name, out=outs[0], args=tuple(args[:arity])))
+        else:
+            raise UnsupportedOperation(f"{f.name()}: CasADi operation {_OP_NAMES.get(code, code)} (instruction {k}) "
+                                       "is not supported by the emitters")
+    outputs = tuple(PortShape(f.name_out(i), f.numel_out(i)) for i in range(f.n_out()))
+    zeros = tuple((p, e) for p, shape in enumerate(outputs) for e in range(shape.numel) if (p, e) not in written)
+    return Kernel(f.name(), f.sz_w(), tuple(PortShape(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())),
+                  outputs, tuple(ops), zeros)
