@@ -15,6 +15,11 @@ from arms import default_dict, to_toml as _toml
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
 
+def DEFAULT_TOML() -> str:
+    from codegen.paths import DEFAULT_ARM
+    return DEFAULT_ARM.read_text()
+
+
 def _write(tmp_path, d):
     path = tmp_path / "arm.toml"
     path.write_text(_toml(d))
@@ -123,3 +128,32 @@ def test_standard_dh_conversion_of_com():
     # link 3: a3 = 0.0203 and alpha3 = -pi/2 maps (x, y, z) -> (a3 + x, z, -y)
     assert np.allclose(arm.links[2].com, (-0.0203 + 0.0203, 0.070, 0.0141))
     assert np.allclose(arm.tool, (0.0203, 0.4318, 0.0))
+
+
+def test_a_repeated_key_names_the_key_and_both_lines(tmp_path):
+    text = DEFAULT_TOML().replace("mass = 17.4\n", "mass = 17.4\nradius = 0.06\nmass = 17.5\n", 1)
+    path = tmp_path / "arm.toml"
+    path.write_text(text)
+    lines = [i + 1 for i, l in enumerate(text.splitlines()) if l.startswith("mass = 17.")]
+    with pytest.raises(ArmFileError, match=rf"key 'mass' appears twice in table \[link\]: lines {lines[0]} and {lines[1]}"):
+        load_arm(path)
+
+
+def test_a_misspelt_required_key_is_named_next_to_the_missing_one(tmp_path):
+    path = _write(tmp_path, _mutate(lambda d: d["link"][1].update(raduis=d["link"][1].pop("radius"))))
+    with pytest.raises(ArmFileError, match=r"missing field 'link\[1\]\.radius'.*the file has 'link\[1\]\.raduis'"):
+        load_arm(path)
+
+
+def test_every_error_of_a_file_is_reported_at_once(tmp_path):
+    def three_faults(d):
+        d["link"][0].update(mass=-1.0)
+        d["link"][2].update(radius="wide")
+        d.update(slices=0)
+    path = _write(tmp_path, _mutate(three_faults))
+    with pytest.raises(ArmFileError) as info:
+        load_arm(path)
+    message = str(info.value)
+    assert message.startswith("3 errors:"), message
+    for field in ("'link[0].mass'", "'link[2].radius'", "'slices'"):
+        assert field in message, f"{field} missing from: {message}"

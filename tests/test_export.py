@@ -14,7 +14,7 @@ from codegen.export.catalog import all_exports
 from codegen.export.ir import UnsupportedOperation, kernel
 from codegen.export.render import render, write
 
-from cbuild import compile_shared
+from cbuild import call_flat, casadi_outputs, compile_shared, random_inputs
 from tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
@@ -31,31 +31,6 @@ def built(tmp_path_factory):
     write(render(setup, exports), out)
     lib = compile_shared(out, out / "libpuma3.so")
     return setup, exports, ctypes.CDLL(str(lib))
-
-
-def random_inputs(f, rng, zero_velocity):
-    args = []
-    for i in range(f.n_in()):
-        x = rng.uniform(-2, 2, f.numel_in(i))
-        if zero_velocity and f.name_in(i) in ("qd", "v0", "w0", "dw0", "a0"):
-            x = np.zeros(f.numel_in(i))
-        args.append(x)
-    return args
-
-
-def call_flat(dll, f, args):
-    """NAME_fn_eval(inputs..., outputs..., w) through ctypes, as a C caller uses it."""
-    c_in = [(ctypes.c_double * len(a))(*a) for a in args]
-    c_out = [(ctypes.c_double * f.numel_out(i))() for i in range(f.n_out())]
-    work = (ctypes.c_double * 1)()
-    assert getattr(dll, f"{f.name()}_eval")(*c_in, *c_out, work) == 0
-    return [np.array(o[:]) for o in c_out]
-
-
-def casadi_outputs(f, args):
-    out = f(*args)
-    out = out if isinstance(out, (list, tuple)) else [out]
-    return [np.array(o).ravel(order="F") for o in out]
 
 
 def test_generated_c_equals_casadi_bit_for_bit(built):

@@ -23,11 +23,16 @@ DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive obser
 EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
 
 
-def load(path: str | None):
-    """The arm file's Setup; the built-in arm's known triangle-inequality warnings are silenced."""
+def load(path: str | None, hydro: str | None = None):
+    """The arm file's (or URDF's) Setup; the built-in arm's known triangle-inequality warnings are
+    silenced. Cylinders derived from a URDF's collision geometry are printed."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore" if path is None else "default")
-        return load_setup(Path(path) if path else DEFAULT_ARM)
+        setup = load_setup(Path(path) if path else DEFAULT_ARM, hydro)
+    for link, c in setup.derived.items():
+        print(f"derived cylinder of {link}: r = {c['radius']:.4f} m, l = {c['length']:.4f} m, origin "
+              f"{tuple(round(x, 4) for x in c['origin'])}, axis {tuple(round(x, 4) for x in c['axis'])} ({c['how']})")
+    return setup
 
 
 def _positive_int(text: str) -> int:
@@ -59,15 +64,15 @@ def _out_dir(out: str) -> Path:
 
 def _cmd_generate(args) -> int:
     from .generate import generate
-    for path in generate(load(args.arm_file), args.out, args.precision, args.target):
+    for path in generate(load(args.arm_file, args.hydro), args.out, args.precision, args.target):
         print(f"wrote {path}")
     return 0
 
 
 def _cmd_run(args) -> int:
     from .run import main_job
-    setup = load(args.arm_file)
-    summary = main_job(setup, _out_dir(args.out))
+    setup = load(args.arm_file, args.hydro)
+    summary = main_job(setup, _out_dir(args.out), trajectory=args.trajectory)
     different = [k for k, v in summary["runs"].items() if not v["bit_identical"]]
     if different:
         print(f"warning: C and Python differ in {', '.join(different)}", file=sys.stderr)
@@ -82,7 +87,7 @@ def _cmd_faults(args) -> int:
         raise UsageError(f"--only {args.only}: unknown fault case; choose one of {', '.join(names)}")
     cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
     out = _out_dir(args.out)
-    summary = run_faults(load(args.arm_file), out, cases)
+    summary = run_faults(load(args.arm_file, args.hydro), out, cases, trajectory=args.trajectory)
     bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
     print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
     return 1 if bad else 0
@@ -91,7 +96,8 @@ def _cmd_faults(args) -> int:
 def _cmd_report(args) -> int:
     from .report import embedded_report, print_report
     out = _out_file(args.out, "embedded.json")
-    print_report(embedded_report(load(args.arm_file), out, args.vectors, not args.no_analysis))
+    print_report(embedded_report(load(args.arm_file, args.hydro), out, args.vectors, not args.no_analysis,
+                                 trajectory=args.trajectory))
     print(f"wrote {out}")
     return 0
 
@@ -99,7 +105,7 @@ def _cmd_report(args) -> int:
 def _cmd_bench(args) -> int:
     from .bench import print_bench, run_bench
     out = _out_file(args.out, "bench.json")
-    result = run_bench(load(args.arm_file), out.parent, args.quick)
+    result = run_bench(load(args.arm_file, args.hydro), out.parent, args.quick)
     if out.name != "bench.json":
         (out.parent / "bench.json").replace(out)
     print_bench(result)
@@ -109,7 +115,7 @@ def _cmd_bench(args) -> int:
 
 def _cmd_publish(args) -> int:
     from .publish import publish
-    for path in publish(load(args.arm_file), _out_dir(args.out)):
+    for path in publish(load(args.arm_file, args.hydro), _out_dir(args.out)):
         print(f"wrote {path}")
     return 0
 
@@ -121,7 +127,8 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
 
     def command(name: str, help_text: str, out_default: str | None, out_help: str):
         c = sub.add_parser(name, help=help_text, description=help_text)
-        c.add_argument("arm_file", nargs="?", help="arm description (TOML); default: the built-in puma3 arm")
+        c.add_argument("arm_file", nargs="?", help="arm description (TOML) or URDF; default: the built-in puma3 arm")
+        c.add_argument("--hydro", help="hydrodynamics sidecar (TOML) of a URDF arm")
         c.add_argument("--out", default=out_default, help=out_help)
         return c
 
@@ -136,11 +143,15 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     r = command("run", "the main job: generate, build, simulate the paper's runs in C and Python, compare, plot",
                 "results", "output folder (default: results)")
     r.add_argument("--results", dest="out", help=argparse.SUPPRESS)     # the option's former name
+    trajectory_help = ("trajectory file (TOML: kind = \"joint\", waypoints = [[t, q_0, ...], ...] or kind = "
+                       "\"cartesian\", [[t, x, y, z], ...]); default: the paper's path (3-joint arms)")
+    r.add_argument("--trajectory", help=trajectory_help)
     r.set_defaults(func=_cmd_run)
     f = command("faults", "the closed loop under sensor, payload, friction, saturation and delay faults",
                 "results", "output folder (default: results)")
     f.add_argument("--results", dest="out", help=argparse.SUPPRESS)
     f.add_argument("--only", help="run one fault case by name")
+    f.add_argument("--trajectory", help=trajectory_help)
     f.set_defaults(func=_cmd_faults)
     b = command("bench", "per-call times, op counts, peers, closed-loop speed, scaling", "results",
                 "output folder for bench.json and scaling.png (default: results)")
@@ -150,6 +161,7 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
                 "output folder for embedded.json (default: results)")
     e.add_argument("--vectors", type=_positive_int, default=1000, help="recorded controller calls to compare")
     e.add_argument("--no-analysis", action="store_true", help="skip cppcheck/MISRA and gcc -fanalyzer")
+    e.add_argument("--trajectory", help=trajectory_help)
     e.set_defaults(func=_cmd_report)
     u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 5 min)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")

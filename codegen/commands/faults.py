@@ -17,9 +17,9 @@ FAULT_RUN = RUNS[3]     # the extended SACD + observers
 
 
 def run_faults(setup: Setup, out: Path, cases: tuple[FaultCase, ...] = FAULT_CASES,
-               progress: Progress | None = None) -> dict:
+               progress: Progress | None = None, trajectory=None) -> dict:
     progress = progress or Progress()
-    loop = prepare_loop(setup, Path(out), progress)
+    loop = prepare_loop(setup, Path(out), progress, trajectory=trajectory)
     fns = LoopFunctions.of(setup)
     n, table = setup.arm.n, {}
     for case in cases:

@@ -20,7 +20,7 @@ PRECISIONS = ("double", "float")
 
 
 def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis: bool = True,
-                    progress: Progress | None = None) -> dict:
+                    progress: Progress | None = None, trajectory=None) -> dict:
     """Everything into ``out`` (a .json file path); returns the report."""
     progress = progress or Progress()
     require("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
@@ -32,7 +32,7 @@ def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis
             progress(f"compiling each function alone for the M4F ({precision})")
             report["functions"][precision] = function_costs(setup, precision, tmp)
         progress(f"recording {vectors_count} controller_step calls from the host closed loop")
-        vectors = record_vectors(setup, reference(setup), vectors_count)
+        vectors = record_vectors(setup, reference(setup, trajectory), vectors_count)
         for precision in PRECISIONS:
             progress(f"firmware test under QEMU ({precision})")
             report["firmware"][precision] = firmware_run(setup, precision, vectors, tmp)

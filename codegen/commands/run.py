@@ -48,10 +48,11 @@ def print_table(summary: dict) -> None:
               f"{str(s['bit_identical']):>14s}")
 
 
-def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Progress | None = None) -> dict:
+def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Progress | None = None,
+             trajectory=None) -> dict:
     """Runs every scenario in C (in the background) and in Python; returns the summary."""
     progress = progress or Progress()
-    loop = prepare_loop(setup, Path(out), progress)
+    loop = prepare_loop(setup, Path(out), progress, trajectory=trajectory)
     n = setup.arm.n
     progress(f"running {len(runs)} scenarios in C (background) and in Python")
     with ThreadPoolExecutor(max_workers=1) as pool:
@@ -64,7 +65,8 @@ def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Pr
             progress(f"  Python reference: {run.label} done")
         c_logs = {name: job.result() for name, job in c_jobs.items()}
     progress("comparing C with Python, plotting")
-    summary = {"arm": setup.arm.name, "settle_s": setup.scenario.settle, "runs": {}}
+    summary = {"arm": setup.arm.name, "settle_s": setup.scenario.settle, "runs": {},
+               "trajectory": str(trajectory) if trajectory else "the paper's path"}
     for run in runs:
         c, py = c_logs[run.name], py_logs[run.name]
         s = error_stats(c, setup.scenario.settle)

@@ -39,3 +39,19 @@ def modified_offsets(rows: list[dict], i: int, convention: str) -> tuple[float, 
     if convention == "modified":
         return rows[i]["alpha"], rows[i]["a"]
     return (rows[i - 1]["alpha"], rows[i - 1]["a"]) if i > 0 else (0.0, 0.0)
+
+
+def rot_z(theta: float) -> np.ndarray:
+    c, s = exact(math.cos(theta)), exact(math.sin(theta))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def placement(joint: str, alpha: float, a: float, d: float, theta: float):
+    """Modified-DH row -> (rotation R, translation p, joint offset) of the joint's placement:
+    T = TransX(a) RotX(alpha) RotZ(theta) TransZ(d). Revolute: the joint turns theta = q + theta_0
+    about z, so R = RotX(alpha) and p = (a, 0, 0) + R (0, 0, d); prismatic: it slides d = q + d_0
+    along z, so R = RotX(alpha) RotZ(theta) and p = (a, 0, 0)."""
+    r = rot_x4(alpha)[:3, :3]
+    if joint == "revolute":
+        return r, np.array([a, 0.0, 0.0]) + r @ np.array([0.0, 0.0, d]), theta
+    return r @ rot_z(theta), np.array([a, 0.0, 0.0]), d

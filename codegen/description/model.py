@@ -1,9 +1,10 @@
 """The arm as immutable values: links, joints, fluid, drives (no file reading here).
 
-Internally every arm is in **modified (Craig) DH**: frame i sits on joint i's axis and moves
-with link i; ``A_i^{i-1} = (RotX(alpha_{i-1}) RotZ(theta_i))^T``; origin i sits at
-``(a_{i-1}, -sin(alpha_{i-1}) d_i, cos(alpha_{i-1}) d_i)`` in frame i-1. Units are SI: m, kg,
-s, rad, N, N m, Pa s.
+Every joint is a fixed placement in its parent's frame (a rotation and a translation, as Pinocchio and
+URDF describe it) followed by the joint's own motion about or along a unit axis of its frame: frame
+i moves with link i and ``A_i^{i-1} = (R_i Rot(axis_i, q_i + offset_i))^T``; origin i is
+``p_i (+ R_i axis_i (q_i + offset_i) for a prismatic joint)`` in frame i-1. Denavit-Hartenberg
+files are converted to placements at load (``dh``). Units are SI: m, kg, s, rad, N, N m, Pa s.
 """
 from __future__ import annotations
 
@@ -62,12 +63,12 @@ class Drive:
 
 @dataclass(frozen=True)
 class Link:
-    """One joint and the link it moves (modified DH, link frame i)."""
+    """One joint and the link it moves; vectors and tensors in link frame i (the joint's frame)."""
     joint: str                # "revolute" or "prismatic"
-    alpha: float              # rad, alpha_{i-1}
-    a: float                  # m, a_{i-1}
-    d: float                  # m, offset along z_i (prismatic: added to q)
-    theta: float              # rad, offset about z_i (revolute: added to q)
+    rotation: Mat3            # -, R_i: frame i (at q = -offset) in frame i-1
+    translation: Vec3         # m, p_i: origin i (at q = -offset) in frame i-1
+    joint_axis: Vec3          # unit axis of the joint's motion, frame i
+    offset: float             # rad | m, added to q (DH theta of a revolute, d of a prismatic joint)
     mass: float               # kg
     com: Vec3                 # m, centre of mass
     inertia: Mat3             # kg m^2, about the centre of mass
@@ -103,6 +104,21 @@ class Arm:
     @property
     def prismatic(self) -> tuple[bool, ...]:
         return tuple(link.joint == "prismatic" for link in self.links)
+
+
+def rotation_about(axis, angle: float) -> np.ndarray:
+    """Rodrigues: the 3x3 rotation by ``angle`` (rad) about the unit ``axis``."""
+    e = np.array(axis, dtype=float)
+    k = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def placement_at_zero(link: Link) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation of frame i in frame i-1 at q_i = 0 (the offset applied)."""
+    r0, p0 = np.array(link.rotation), np.array(link.translation)
+    if link.joint == "revolute":
+        return r0 @ rotation_about(link.joint_axis, link.offset), p0
+    return r0, p0 + r0 @ np.array(link.joint_axis) * link.offset
 
 
 def without_fluid(arm: Arm) -> Arm:

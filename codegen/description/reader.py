@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ..paths import DEFAULT_ARM
-from .dh import modified_offsets, standard_to_modified
+from .dh import modified_offsets, placement, standard_to_modified
 from .model import Arm, Drive, Fluid, Link, LinkFluid, freeze
-from .schema import ArmFileError, Table
+from .schema import REQUIRED, ArmFileError, Table, duplicate_key
 from .settings import Setup, read_controller, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
@@ -30,9 +30,15 @@ DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad"
                    k_v="N m s/rad", M_fr="N m")
 
 
-def load_setup(path) -> Setup:
-    """Load and validate an arm file: the arm and the settings next to it."""
+def load_setup(path, hydro=None) -> Setup:
+    """Load and validate an arm file, or a URDF (``*.urdf``) with its hydrodynamics sidecar
+    ``hydro``: the arm and the settings next to it."""
     path = Path(path)
+    if path.suffix.lower() == ".urdf":
+        from .urdf import load_urdf
+        return load_urdf(path, hydro)
+    if hydro is not None:
+        raise ArmFileError(f"{hydro}: a hydrodynamics sidecar goes with a URDF, not with the arm file {path}")
     try:
         raw = path.read_bytes()
         data = tomllib.loads(raw.decode("utf-8"))
@@ -43,14 +49,16 @@ def load_setup(path) -> Setup:
     except UnicodeDecodeError as exc:
         raise ArmFileError(f"{path}: not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
+        twice = duplicate_key(raw.decode("utf-8", "replace"))
+        raise ArmFileError(f"{path}: {twice}" if twice else f"{path}: not valid TOML: {exc}") from None
     setup = setup_from_dict(data, str(path))
     return replace(setup, arm=replace(setup.arm, sha256=hashlib.sha256(raw).hexdigest()))
 
 
-def load_arm(path) -> Arm:
-    """Load and validate an arm file; raises ArmFileError naming file, field and fix."""
-    return load_setup(path).arm
+def load_arm(path, hydro=None) -> Arm:
+    """Load and validate an arm file (or a URDF with its sidecar); raises ArmFileError naming file,
+    field and fix."""
+    return load_setup(path, hydro).arm
 
 
 def default_setup() -> Setup:
@@ -71,18 +79,18 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     top = Table(data, "", source)
     name = top.string("name")
     if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
-        raise top.fail("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name)
+        name = top.error("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name, "arm")
     convention = top.string("convention", choices=("modified", "standard"))
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
     slices = top.integer("slices", 10, lo=1)
-    fluid = _fluid(top.table("fluid", {}))
+    fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
     rows = top.tables("link")
     tool_std = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))
     top.done()
-    _drive(Table(dict(drive_tab), "drive", source))  # validate defaults once, even if overridden
+    read_drive(Table(dict(drive_tab), "drive", source, top.errors))  # validate defaults once, even if overridden
     dh = [_dh(t) for t in rows]
     frames = standard_to_modified(dh) if convention == "standard" else [np.eye(4)] * len(dh)
     links = []
@@ -90,6 +98,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
         alpha, a = modified_offsets(dh, i, convention)
         links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab))
     tool = tuple(float(x) for x in (frames[-1] @ np.array([*tool_std, 1.0]))[:3])
+    top.check()                                   # every error of the file at once
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
     arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest)
     return Setup(arm, controller, scenario)
@@ -97,7 +106,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
 
 # -- sections -------------------------------------------------------------------------------
 
-def _fluid(t: Table) -> Fluid | None:
+def read_fluid(t: Table) -> Fluid | None:
     medium = t.string("medium", "water", choices=("water", "none"))
     density = t.number("density", 998.0, lo=0.0, unit="kg/m^3")
     viscosity = t.number("viscosity", 1.0e-3, lo=0.0, lo_open=True, unit="Pa s")
@@ -131,24 +140,37 @@ def _link(t, row, alpha, a, frame, fluid, drive_tab) -> Link:
     com = point(t.vector("com"))
     inertia = t.matrix3("inertia")
     _check_inertia(t, inertia)
-    radius = t.number("radius", lo=0.0, lo_open=True, unit="m")
-    length = t.number("length", lo=0.0, lo_open=True, unit="m")
-    origin = point(t.vector("origin", (0.0, 0.0, 0.0)))
-    axis_raw = np.array(t.vector("axis"))
+    body = read_hydro(t, fluid, drive_tab, com, None, point, direction, tensor)
+    t.done()
+    rotation, translation, offset = placement(row["joint"], alpha, a, row["d"], row["theta"])
+    return Link(row["joint"], freeze(rotation), tuple(float(x) for x in translation), (0.0, 0.0, 1.0), offset,
+                mass, com, tensor(inertia), **body)
+
+
+def _same(v):
+    return tuple(float(x) for x in v) if np.ndim(v) == 1 else freeze(v)
+
+
+def read_hydro(t: Table, fluid, drive_tab: dict, com, cylinder=None, point=_same, direction=_same, tensor=_same):
+    """One link's cylinder (radius, length, origin, axis), buoyancy (cob, volume), fluid coefficients
+    and drive from its table; ``cylinder`` gives defaults for the first four (None: required)."""
+    default = cylinder or {}
+    radius = t.number("radius", default.get("radius", REQUIRED), lo=0.0, lo_open=True, unit="m")
+    length = t.number("length", default.get("length", REQUIRED), lo=0.0, lo_open=True, unit="m")
+    origin = point(t.vector("origin", default.get("origin", (0.0, 0.0, 0.0))))
+    axis_raw = np.array(t.vector("axis", default.get("axis", REQUIRED)))
     if np.linalg.norm(axis_raw) < 1e-12:
-        raise t.fail("axis", "a non-zero direction of the cylinder axis", list(axis_raw))
+        axis_raw = t.error("axis", "a non-zero direction of the cylinder axis", list(axis_raw), np.array([1.0, 0, 0]))
     axis = direction(axis_raw / np.linalg.norm(axis_raw))
     centroid = tuple(o + 0.5 * length * e for o, e in zip(origin, axis))
     cob = point(t.vector("cob")) if t.has("cob") else centroid
     volume = t.number("volume", math.pi * radius ** 2 * length, lo=0.0, unit="m^3")
-    lf = _link_fluid(t.table("fluid", {}), fluid, radius, length, np.array(axis), com, tensor, point)
-    drive = _drive(Table({**drive_tab, **t.table("drive", {}).data}, f"{t.path}.drive", t.source))
-    t.done()
-    return Link(row["joint"], alpha, a, row["d"], row["theta"], mass, com, tensor(inertia), radius,
-                length, origin, axis, cob, volume, lf, drive)
+    lf = read_link_fluid(t.table("fluid", {}), fluid, radius, length, np.array(axis), com, tensor, point)
+    drive = read_drive(Table({**drive_tab, **t.table("drive", {}).data}, f"{t.path}.drive", t.source, t.errors))
+    return dict(radius=radius, length=length, origin=origin, axis=axis, cob=cob, volume=volume, fluid=lf, drive=drive)
 
 
-def _link_fluid(t, fluid, r, l, e_l, com, tensor, point) -> LinkFluid:
+def read_link_fluid(t, fluid, r, l, e_l, com, tensor, point) -> LinkFluid:
     rho = fluid.density if fluid else 0.0
     cd_t = t.number("cd_transverse", 1.1, lo=0.0)
     cd_a = t.number("cd_axial", 0.85, lo=0.0)
@@ -167,15 +189,15 @@ def _link_fluid(t, fluid, r, l, e_l, com, tensor, point) -> LinkFluid:
         if t.has(key):
             _check_psd(t, key, m)
             if fluid is not None and fluid.density == 0.0 and np.abs(np.array(m)).max() > 0:
-                raise t.fail(key, "no added mass when fluid.density = 0 (no fluid): remove it or set a density",
-                             [list(r) for r in m])
+                t.error(key, "no added mass when fluid.density = 0 (no fluid): remove it or set a density",
+                        [list(r) for r in m])
     centre = point(t.vector("added_mass_centre")) if t.has("added_mass_centre") else com
     k_a = t.number("k_a", 0.0, unit="s")
     t.done()
     return LinkFluid(cd_t, cd_a, k_t, k_a_lin, k_spin, added_mass, added_inertia, centre, k_a)
 
 
-def _drive(t: Table) -> Drive:
+def read_drive(t: Table) -> Drive:
     positive = {k: t.number(k, v, lo=0.0, lo_open=True, unit=DRIVE_UNITS[k])
                 for k, v in PAPER_DRIVE.items() if k not in ("k_v", "M_fr")}
     k_v = t.number("k_v", PAPER_DRIVE["k_v"], lo=0.0, unit=DRIVE_UNITS["k_v"])
@@ -200,6 +222,7 @@ def _check_inertia(t: Table, m) -> None:
 def _check_psd(t: Table, key: str, m) -> None:
     arr = np.array(m)
     if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * max(1.0, np.abs(arr).max())):
-        raise t.fail(key, "a symmetric matrix", [list(r) for r in m])
+        t.error(key, "a symmetric matrix", [list(r) for r in m])
+        return
     if np.linalg.eigvalsh(arr).min() < -1e-12 * max(1.0, np.abs(arr).max()):
-        raise t.fail(key, "a positive semi-definite matrix (all eigenvalues >= 0)", [list(r) for r in m])
+        t.error(key, "a positive semi-definite matrix (all eigenvalues >= 0)", [list(r) for r in m])

@@ -1,12 +1,16 @@
 """Reading a TOML table field by field, with one clear error per bad field.
 
-Every accessor names the file and the dotted field path in its error, says what was
-expected and what was found, and `Table.done()` refuses keys nobody asked for (a typo
-in a field name must not silently fall back to a default).
+Every accessor names the file and the dotted field path in its error, says what was expected and
+what was found, and `Table.done()` refuses keys nobody asked for (a typo in a field name must not
+silently fall back to a default). Errors are collected, not raised one by one: a bad field records
+its message and reading goes on with a harmless placeholder, so that ``check()`` reports every
+error of a file at once. A missing key names a misspelt one found next to it.
 """
 from __future__ import annotations
 
+import difflib
 import math
+import re
 
 import numpy as np
 
@@ -23,12 +27,18 @@ def _kind(value) -> str:
     return type(value).__name__
 
 
-class Table:
-    """A view of one TOML table that remembers which keys were read."""
+class _Missing(Exception):
+    """A required field is absent (recorded; the accessor returns its placeholder)."""
 
-    def __init__(self, data: dict, path: str, source: str):
+
+class Table:
+    """A view of one TOML table that remembers which keys were read; its children share its
+    list of errors."""
+
+    def __init__(self, data: dict, path: str, source: str, errors: list | None = None):
         self.data, self.path, self.source = data, path, source
         self.used: set[str] = set()
+        self.errors = [] if errors is None else errors
 
     def field(self, key: str) -> str:
         return f"{self.path}.{key}" if self.path else key
@@ -37,6 +47,17 @@ class Table:
         got_txt = "" if got is None else f", got {got!r} ({_kind(got)})"
         return ArmFileError(f"{self.source}: field '{self.field(key)}': expected {expected}{got_txt}")
 
+    def error(self, key: str, expected: str, got=None, placeholder=None):
+        """Record a bad field; returns the placeholder to go on with."""
+        self.errors.append(str(self.fail(key, expected, got)))
+        return placeholder
+
+    def check(self) -> None:
+        """Raise one ArmFileError listing every error recorded in this table and its children."""
+        if self.errors:
+            head = f"{len(self.errors)} errors:\n" if len(self.errors) > 1 else ""
+            raise ArmFileError(head + "\n".join(dict.fromkeys(self.errors)))
+
     def has(self, key: str) -> bool:
         return key in self.data
 
@@ -44,50 +65,73 @@ class Table:
         self.used.add(key)
         if key not in self.data:
             if default is REQUIRED:
-                raise ArmFileError(f"{self.source}: missing field '{self.field(key)}': add it to the file")
+                unknown = [k for k in self.data if k not in self.used]
+                near = difflib.get_close_matches(key, unknown, n=1, cutoff=0.75)
+                hint = f" (the file has '{self.field(near[0])}': a misspelling of '{key}'?)" if near else ""
+                self.errors.append(f"{self.source}: missing field '{self.field(key)}': add it to the file{hint}")
+                raise _Missing
             return default
         return self.data[key]
 
     def number(self, key, default=REQUIRED, *, lo=None, lo_open=False, hi=None, unit=""):
-        value = self.raw(key, default)
         bounds = _bounds_text(lo, lo_open, hi, unit)
+        placeholder = (lo + 1.0 if lo is not None else 1.0) if hi is None else hi
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            return placeholder
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"a number{bounds}", value)
+            return self.error(key, f"a number{bounds}", value, placeholder)
         value = float(value)
         if not math.isfinite(value):
-            raise self.fail(key, f"a finite number{bounds}", value)
+            return self.error(key, f"a finite number{bounds}", value, placeholder)
         if lo is not None and (value < lo or (lo_open and value == lo)):
-            raise self.fail(key, f"a number{bounds}", value)
+            return self.error(key, f"a number{bounds}", value, placeholder)
         if hi is not None and value > hi:
-            raise self.fail(key, f"a number{bounds}", value)
+            return self.error(key, f"a number{bounds}", value, placeholder)
         return value
 
     def integer(self, key, default=REQUIRED, *, lo=None):
-        value = self.raw(key, default)
+        placeholder = lo if lo is not None else 1
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            return placeholder
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, "an integer" + (f" >= {lo}" if lo is not None else ""), value)
+            return self.error(key, "an integer" + (f" >= {lo}" if lo is not None else ""), value, placeholder)
         if lo is not None and value < lo:
-            raise self.fail(key, f"an integer >= {lo}", value)
+            return self.error(key, f"an integer >= {lo}", value, placeholder)
         return value
 
     def string(self, key, default=REQUIRED, *, choices=None):
-        value = self.raw(key, default)
+        placeholder = choices[0] if choices else "x"
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            return placeholder
         if not isinstance(value, str):
-            raise self.fail(key, "a string", value)
+            return self.error(key, "a string", value, placeholder)
         if choices is not None and value not in choices:
-            raise self.fail(key, "one of " + ", ".join(repr(c) for c in choices), value)
+            return self.error(key, "one of " + ", ".join(repr(c) for c in choices), value, placeholder)
         return value
 
     def vector(self, key, default=REQUIRED, size=3):
-        value = self.raw(key, default)
+        placeholder = (1.0,) + (0.0,) * (size - 1)
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            return placeholder
         if not (isinstance(value, (list, tuple)) and len(value) == size
                 and all(_is_num(x) for x in value)):
-            raise self.fail(key, f"a list of {size} numbers", value)
+            return self.error(key, f"a list of {size} numbers", value, placeholder)
         return tuple(float(x) for x in value)
 
     def matrix3(self, key, default=REQUIRED, *, scalar_ok=False):
         """A 3x3 matrix given as 3x3 nested list, as a 3-list (diagonal) or a number."""
-        value = self.raw(key, default)
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            return freeze(np.eye(3))
         if scalar_ok and _is_num(value):
             return freeze(float(value) * np.eye(3))
         if isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_num(x) for x in value):
@@ -97,27 +141,55 @@ class Table:
                         for r in value)):
             return freeze(np.array(value, dtype=float))
         what = "a number, " if scalar_ok else ""
-        raise self.fail(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list", value)
+        return self.error(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list", value, freeze(np.eye(3)))
 
     def table(self, key, default=REQUIRED) -> "Table":
-        value = self.raw(key, default)
+        try:
+            value = self.raw(key, default)
+        except _Missing:
+            value = {}
         if not isinstance(value, dict):
-            raise self.fail(key, "a table", value)
-        return Table(value, self.field(key), self.source)
+            value = self.error(key, "a table", value, {})
+        return Table(value, self.field(key), self.source, self.errors)
 
     def tables(self, key) -> list["Table"]:
-        value = self.raw(key)
+        """An array of tables; without one (structural) the errors so far are raised at once."""
+        try:
+            value = self.raw(key)
+        except _Missing:
+            self.check()
         if not (isinstance(value, list) and value and all(isinstance(t, dict) for t in value)):
-            raise self.fail(key, "an array of tables ([[" + self.field(key) + "]]) with at least one entry",
-                            value if not isinstance(value, list) else None)
-        return [Table(t, f"{self.field(key)}[{i}]", self.source) for i, t in enumerate(value)]
+            self.error(key, "an array of tables ([[" + self.field(key) + "]]) with at least one entry",
+                       value if not isinstance(value, list) else None)
+            self.check()
+        return [Table(t, f"{self.field(key)}[{i}]", self.source, self.errors) for i, t in enumerate(value)]
 
     def done(self):
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
+        for key in sorted(set(self.data) - self.used):
             where = f"table '{self.path}'" if self.path else "the top level"
-            raise ArmFileError(f"{self.source}: unknown field '{self.field(unknown[0])}' in {where}: "
+            self.errors.append(f"{self.source}: unknown field '{self.field(key)}' in {where}: "
                                f"remove it or fix its spelling (known: {', '.join(sorted(self.used))})")
+
+
+def duplicate_key(text: str) -> str | None:
+    """'key' and both line numbers of the first key given twice in one TOML table, or None."""
+    seen: dict[tuple, int] = {}
+    table, count = "", 0
+    for number, line in enumerate(text.splitlines(), 1):
+        stripped = line.split("#", 1)[0].strip()
+        header = re.match(r"^\[\[?\s*([^\]]+?)\s*\]\]?$", stripped)
+        if header:
+            count += 1                               # every header, [[array]] ones too, opens a new table
+            table = header.group(1)
+            continue
+        key = re.match(r"^([A-Za-z0-9_\-\.\"']+)\s*=", stripped)
+        if key:
+            where = (table, count, key.group(1).strip("\"'"))
+            if where in seen:
+                inside = f"table [{table}]" if table else "the top level"
+                return f"key '{where[2]}' appears twice in {inside}: lines {seen[where]} and {number}: keep one"
+            seen[where] = number
+    return None
 
 
 def _is_num(x) -> bool:

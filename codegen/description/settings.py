@@ -4,7 +4,7 @@ what the engineer tunes and what the experiment does."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .model import Arm, Vec3
 from .schema import Table
@@ -52,6 +52,8 @@ class Setup:
     arm: Arm
     controller: Controller
     scenario: Scenario
+    # URDF arms: link name -> the drag cylinder derived from its collision geometry (geometry.py)
+    derived: dict = field(default_factory=dict, compare=False)
 
 
 def read_controller(t: Table) -> Controller:
@@ -70,8 +72,8 @@ def read_controller(t: Table) -> Controller:
     )
     t.done()
     if c.tau_filter < c.control_period:
-        raise t.fail("tau_filter", f"a time constant >= controller.control_period ({c.control_period:g} s)",
-                     c.tau_filter)
+        t.error("tau_filter", f"a time constant >= controller.control_period ({c.control_period:g} s)",
+                c.tau_filter)
     return c
 
 

@@ -62,10 +62,8 @@ def reference_columns(arm: Arm) -> list[str]:
 
 
 def _port_view(f: ca.Function, i: int, port: Port, output: bool) -> dict:
-    sp = f.sparsity_out(i) if output else f.sparsity_in(i)
-    if not sp.is_dense():
-        raise ValueError(f"{f.name()}: port {port.name} is sparse; export expects dense ports")
-    rows, cols = sp.size()
+    """A port as the header shows it: always dense (structural zeros are written as zeros)."""
+    rows, cols = (f.sparsity_out(i) if output else f.sparsity_in(i)).size()
     return dict(name=port.name, unit=port.unit, doc=port.doc, numel=rows * cols,
                 shape=f"{rows}" if cols == 1 else f"{rows}x{cols} (column-major)")
 

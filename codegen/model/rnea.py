@@ -1,9 +1,10 @@
 """Recursive Newton-Euler inverse dynamics of an arm in water (paper section 3, SPEC section 2).
 
-Forward pass (base to tip): angular velocity ``w_i``, angular acceleration ``dw_i``, joint-origin
+Each joint is a fixed placement (R_i, p_i) followed by a rotation about, or a translation along, its
+axis e_i (frame i). Forward pass (base to tip): angular velocity ``w_i``, angular acceleration ``dw_i``, joint-origin
 linear velocity ``v_i`` and acceleration ``a_i``, gravity ``g_i``, all in frame i.
 Backward pass (tip to base): the wrench ``F_i, M_i`` joint i must transmit, about origin i in
-frame i; the joint torque is ``M_i(3)`` (revolute) or the force ``F_i(3)`` (prismatic).
+frame i; the joint torque is ``e_i . M_i`` (revolute) or the force ``e_i . F_i`` (prismatic).
 
 Gravity and buoyancy are forces (weight ``m g`` at the centre of mass, buoyancy ``-rho V g`` at the
 centre of buoyancy), so only true accelerations act on the added fluid mass. The base (vehicle)
@@ -12,18 +13,13 @@ origin (gravity is not folded into it).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from ..description.dh import exact
 from ..description.model import Arm, Link
 from . import fluid as fl
-
-E_Z = ca.DM([0.0, 0.0, 1.0])
-
 
 @dataclass(frozen=True)
 class Base:
@@ -44,17 +40,63 @@ class LinkMotion:
     g: ca.SX | None   # m/s^2, gravity (None when folded into the base acceleration)
 
 
+def scaled(coefficient: float, x):
+    """coefficient * x for a numeric coefficient, with no operation for 0, 1 and -1."""
+    if coefficient == 0.0:
+        return 0
+    return x if coefficient == 1.0 else (-x if coefficient == -1.0 else coefficient * x)
+
+
+def along(axis, x):
+    """The 3-vector axis * x (numeric axis, scalar SX x)."""
+    return ca.vertcat(*(scaled(c, x) for c in axis))
+
+
+def component(axis, v):
+    """axis . v (numeric axis, SX 3-vector v)."""
+    terms = [scaled(c, v[k]) for k, c in enumerate(axis) if c != 0.0]
+    return sum(terms[1:], terms[0])
+
+
+def axis_rotation(axis, angle):
+    """Rot(axis, angle) for a numeric unit axis: Rodrigues' formula, with the rotation about a
+    coordinate axis written directly (no operation for its zeros and ones)."""
+    c, s = ca.cos(angle), ca.sin(angle)
+    k = next((i for i in range(3) if abs(axis[i]) == 1.0), None)
+    if k is not None:
+        i, j = (k + 1) % 3, (k + 2) % 3
+        s = s if axis[k] > 0 else -s
+        rows = [[None] * 3 for _ in range(3)]
+        rows[k] = [1 if m == k else 0 for m in range(3)]
+        for m in range(3):
+            if m != k:
+                rows[m][k] = 0
+        rows[i][i], rows[i][j], rows[j][i], rows[j][j] = c, -s, s, c
+        return ca.vertcat(*(ca.horzcat(*r) for r in rows))
+    e = np.array(axis)
+    skew = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+    sq = skew @ skew
+    return ca.vertcat(*(ca.horzcat(*((1.0 if m == n else 0.0) + scaled(skew[m, n], s) + scaled(sq[m, n], 1 - c)
+                                       for n in range(3))) for m in range(3)))
+
+
+def _times_constant(r0: np.ndarray, m):
+    """r0 @ m for a numeric 3x3 r0 and an SX 3x3 m, skipping r0's zeros and its +-1 factors."""
+    def entry(i, j):
+        terms = [scaled(r0[i, k], m[k, j]) for k in range(3) if r0[i, k] != 0.0]
+        return sum(terms[1:], terms[0]) if terms else 0
+    return ca.vertcat(*(ca.horzcat(*(entry(i, j) for j in range(3))) for i in range(3)))
+
+
 def joint_transform(link: Link, q_i):
     """A_i^{i-1} (rotates frame i-1 vectors into frame i) and origin i in frame i-1."""
-    ca_, sa = exact(math.cos(link.alpha)), exact(math.sin(link.alpha))
+    r0, axis = np.array(link.rotation), link.joint_axis
     if link.joint == "revolute":
-        ct, st, d = ca.cos(q_i + link.theta), ca.sin(q_i + link.theta), link.d
+        rot = _times_constant(r0, axis_rotation(axis, q_i + link.offset))
+        origin = ca.DM(link.translation)
     else:
-        ct, st, d = exact(math.cos(link.theta)), exact(math.sin(link.theta)), q_i + link.d
-    rot = ca.vertcat(ca.horzcat(ct, -st, 0),            # RotX(alpha) RotZ(theta): frame i in i-1
-                     ca.horzcat(ca_ * st, ca_ * ct, -sa),
-                     ca.horzcat(sa * st, sa * ct, ca_))
-    origin = ca.vertcat(link.a, -sa * d, ca_ * d)
+        rot = ca.DM(r0)
+        origin = ca.DM(link.translation) + along(r0 @ np.array(axis), q_i + link.offset)
     return rot.T, origin
 
 
@@ -65,17 +107,18 @@ def forward_pass(arm: Arm, q, qd, qdd, base: Base, gravity):
     motions, rots, origins = [], [], []
     for i, link in enumerate(arm.links):
         rot, p = joint_transform(link, q[i])
+        e = link.joint_axis
         w_in = ca.mtimes(rot, w)
         a_new = ca.mtimes(rot, a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
         v_new = ca.mtimes(rot, v + ca.cross(w, p))
         if link.joint == "revolute":
-            dw = ca.mtimes(rot, dw) + ca.cross(w_in, E_Z * qd[i]) + E_Z * qdd[i]
-            w = w_in + E_Z * qd[i]
+            dw = ca.mtimes(rot, dw) + ca.cross(w_in, along(e, qd[i])) + along(e, qdd[i])
+            w = w_in + along(e, qd[i])
         else:
             dw = ca.mtimes(rot, dw)
             w = w_in
-            a_new = a_new + 2 * qd[i] * ca.cross(w, E_Z) + E_Z * qdd[i]
-            v_new = v_new + E_Z * qd[i]
+            a_new = a_new + 2 * qd[i] * ca.cross(w, ca.DM(e)) + along(e, qdd[i])
+            v_new = v_new + along(e, qd[i])
         v, a, g = v_new, a_new, (None if g is None else ca.mtimes(rot, g))
         motions.append(LinkMotion(w, dw, v, a, g))
         rots.append(rot)
@@ -121,7 +164,7 @@ def backward_pass(arm: Arm, motions, rots, origins):
             force = f_child + f
         else:
             force, moment = f, n
-        tau[i] = moment[2] if arm.links[i].joint == "revolute" else force[2]
+        tau[i] = component(arm.links[i].joint_axis, moment if arm.links[i].joint == "revolute" else force)
     return ca.vertcat(*tau)
 
 

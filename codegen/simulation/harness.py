@@ -67,9 +67,11 @@ class Loop:
         return read_log(self.folder / f"{stem}.csv")[1]
 
 
-def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double") -> Loop:
-    progress("inverse kinematics of the reference path")
-    ref = reference(setup)
+def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double",
+                 trajectory=None) -> Loop:
+    """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path."""
+    progress("reference trajectory" + (f" from {trajectory}" if trajectory else " (the paper's path, by IK)"))
+    ref = reference(setup, trajectory)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     name = setup.arm.name

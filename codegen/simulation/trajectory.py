@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -98,6 +99,13 @@ def cartesian(setup: Setup, times: np.ndarray):
     return xs, p, pd, pdd
 
 
+def _inverse(jac, rhs):
+    """J^-1 rhs for a square Jacobian; the minimum-norm J^T (J J^T)^-1 rhs for a redundant arm."""
+    if jac.shape[0] == jac.shape[1]:
+        return ca.solve(jac, rhs)
+    return ca.mtimes(jac.T, ca.solve(ca.mtimes(jac, jac.T), rhs))
+
+
 def _ik_fold(setup: Setup, steps: int, ts: float) -> ca.Function:
     """One CasADi fold over the whole table: per sample, Newton from the predicted posture, then
     qd and qdd; the predictor ``q + ts qd + ts^2/2 qdd`` is carried to the next sample."""
@@ -108,13 +116,13 @@ def _ik_fold(setup: Setup, steps: int, ts: float) -> ca.Function:
     fk_f, jac_f = fk_functions(setup)
     q = q_pred
     for _ in range(NEWTON_STEPS):
-        q = q + ca.solve(jac_f(q), p - fk_f(q))
+        q = q + _inverse(jac_f(q), p - fk_f(q))
     jac = jac_f(q)
-    qd = ca.solve(jac, pd)
+    qd = _inverse(jac, pd)
     qd_sym = ca.SX.sym("qd", n)
     jdot_qd = ca.Function("jdot_qd", [q_sym, qd_sym],
                           [ca.jtimes(ca.mtimes(jac_f(q_sym), qd_sym), q_sym, qd_sym)])(q, qd)
-    qdd = ca.solve(jac, pdd - jdot_qd)
+    qdd = _inverse(jac, pdd - jdot_qd)
     residual = ca.norm_2(p - fk_f(q))
     step = ca.Function("ik_step", [q_pred, target],
                        [q + ts * qd + 0.5 * ts ** 2 * qdd, ca.vertcat(q, qd, qdd, residual)])
@@ -150,8 +158,11 @@ def _newton(fk, jac, q, target):
     raise TrajectoryError(f"inverse kinematics did not converge at p = {target} (out of reach?)")
 
 
-def reference(setup: Setup) -> Reference:
-    """The joint-space reference table at the control period, from t = 0 to the duration."""
+def reference(setup: Setup, trajectory=None) -> Reference:
+    """The joint-space reference table at the control period: the paper's path (3-joint arms), or
+    the trajectory file ``trajectory`` (``load_trajectory``)."""
+    if trajectory is not None:
+        return load_trajectory(trajectory, setup)
     arm, sc, ts = setup.arm, setup.scenario, setup.controller.control_period
     steps = int(round(sc.duration / ts))
     times = np.arange(steps + 1) * ts
@@ -160,12 +171,19 @@ def reference(setup: Setup) -> Reference:
         raise TrajectoryError(f"scenario.duration {sc.duration} s is shorter than the path "
                               f"({total:.3f} m at {sc.speed} m/s takes {total / sc.speed + sc.ramp:.3f} s)")
     if arm.n != 3:
-        raise TrajectoryError(f"the paper's trajectory positions a point: it needs a 3-joint arm, not {arm.n}")
+        raise TrajectoryError(f"the paper's path positions the gripper point with three joints; {arm.name} has "
+                              f"{arm.n}: give --trajectory FILE, a TOML with kind = \"joint\" and waypoints = "
+                              f"[[t, q_0, ..., q_{arm.n - 1}], ...] (or kind = \"cartesian\", [[t, x, y, z], ...])")
     _, p, pd, pdd = cartesian(setup, times)
+    return _inverse_kinematics(setup, times, p, pd, pdd)
+
+
+def _inverse_kinematics(setup: Setup, times, p, pd, pdd) -> Reference:
+    """Joint references for gripper-point references (base frame), checked for reach and singularity."""
+    n, ts = setup.arm.n, setup.controller.control_period
     q0 = initial_posture(setup, p[0])
     _, rows = _ik_fold(setup, len(times), ts)(q0, np.column_stack([p, pd, pdd]).T)
     rows = np.array(rows).T
-    n = arm.n
     residual = rows[:, 3 * n].max()
     if not residual < 1e-9:
         raise TrajectoryError(f"inverse kinematics lost the path (residual {residual:.2e} m): "
@@ -174,6 +192,71 @@ def reference(setup: Setup) -> Reference:
     if jac_cond > 1e6:
         raise TrajectoryError(f"the path passes a kinematic singularity (Jacobian condition {jac_cond:.2e})")
     return Reference(times, rows[:, :n], rows[:, n:2 * n], rows[:, 2 * n:3 * n], p)
+
+
+def quintic_through(knots: np.ndarray, values: np.ndarray, times: np.ndarray):
+    """Values, first and second derivatives at ``times`` of the C2 curve through (knots, values):
+    per segment the quintic with the knot values, velocities from central differences (zero at
+    both ends: rest) and zero acceleration at every knot."""
+    velocity = np.zeros_like(values)
+    velocity[1:-1] = (values[2:] - values[:-2]) / (knots[2:] - knots[:-2])[:, None]
+    seg = np.clip(np.searchsorted(knots, times, side="right") - 1, 0, len(knots) - 2)
+    h = (knots[seg + 1] - knots[seg])[:, None]
+    s = (times - knots[seg])[:, None] / h
+    y0, y1, v0, v1 = values[seg], values[seg + 1], velocity[seg], velocity[seg + 1]
+    h0, h1, h4 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5, s - 6 * s**3 + 8 * s**4 - 3 * s**5, -4 * s**3 + 7 * s**4 - 3 * s**5
+    d0, d1, d4 = -30 * s**2 + 60 * s**3 - 30 * s**4, 1 - 18 * s**2 + 32 * s**3 - 15 * s**4, -12 * s**2 + 28 * s**3 - 15 * s**4
+    e0, e1, e4 = -60 * s + 180 * s**2 - 120 * s**3, -36 * s + 96 * s**2 - 60 * s**3, -24 * s + 84 * s**2 - 60 * s**3
+    y = h0 * y0 + (1 - h0) * y1 + h * (h1 * v0 + h4 * v1)
+    yd = (d0 * (y0 - y1)) / h + d1 * v0 + d4 * v1
+    ydd = (e0 * (y0 - y1)) / h**2 + (e1 * v0 + e4 * v1) / h
+    return y, yd, ydd
+
+
+def load_trajectory(path, setup: Setup) -> Reference:
+    """A trajectory file: TOML with ``kind = "joint"`` and ``waypoints = [[t, q_0, ..., q_{n-1}], ...]``
+    (s; rad | m), or ``kind = "cartesian"`` and ``waypoints = [[t, x, y, z], ...]`` (s; m, the gripper
+    point in the base frame; needs three or more joints, solved by inverse kinematics). Waypoints
+    start at t = 0 and are interpolated by ``quintic_through``: at rest at both ends."""
+    import tomllib
+    from ..description.schema import ArmFileError, Table
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise TrajectoryError(f"{path}: no such trajectory file: check the path") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise TrajectoryError(f"{path}: not valid TOML: {exc}") from None
+    t = Table(data, "", str(path))
+    try:
+        kind = t.string("kind", choices=("joint", "cartesian"))
+        rows = t.raw("waypoints", None)
+        t.done()
+        t.check()
+    except ArmFileError as exc:
+        raise TrajectoryError(str(exc)) from None
+    arm, ts = setup.arm, setup.controller.control_period
+    width = 1 + (arm.n if kind == "joint" else 3)
+    what = f"[t, q_0, ..., q_{arm.n - 1}]" if kind == "joint" else "[t, x, y, z]"
+    if not (isinstance(rows, list) and len(rows) >= 2 and all(
+            isinstance(r, list) and len(r) == width and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                          and math.isfinite(x) for x in r) for r in rows)):
+        raise TrajectoryError(f"{path}: field 'waypoints': expected two or more lists {what} of {width} finite "
+                              f"numbers for the {arm.n}-joint arm {arm.name}")
+    table = np.array(rows, dtype=float)
+    knots = table[:, 0]
+    if knots[0] != 0.0 or not np.all(np.diff(knots) > 0):
+        raise TrajectoryError(f"{path}: field 'waypoints': times must start at 0 and increase, got {knots.tolist()}")
+    if kind == "cartesian" and arm.n < 3:
+        raise TrajectoryError(f"{path}: kind = \"cartesian\" positions a point with three or more joints; "
+                              f"{arm.name} has {arm.n}: use kind = \"joint\"")
+    times = np.arange(int(round(knots[-1] / ts)) + 1) * ts
+    y, yd, ydd = quintic_through(knots, table[:, 1:], times)
+    if kind == "cartesian":
+        return _inverse_kinematics(setup, times, y, yd, ydd)
+    fk, _ = fk_functions(setup)
+    p = np.array(fk.map(len(times))(y.T)).T
+    return Reference(times, y, yd, ydd, p)
 
 
 def _worst_condition(setup: Setup, qs: np.ndarray) -> float:

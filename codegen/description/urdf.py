@@ -1,0 +1,291 @@
+"""URDF arms: a serial chain of a URDF (with yourdfpy, a maintained URDF parser) and a hydrodynamic
+sidecar TOML -> the same ``Setup`` an arm file gives.
+
+Chain: the sidecar's ``[chain] base``/``tip`` pick it; without them a URDF whose movable joints form
+one path is taken whole, and a tree is refused with its possible tips. Joints outside the chain are
+locked (at 0 or at ``[chain] lock``) and the links they carry stay on as fixed masses, merged into
+the chain link that carries them; fixed joints are merged likewise, inertia combined exactly.
+Mimic and floating joints in the chain are refused. Link frame i is the URDF frame of the chain's
+i-th moving link (its joint's frame); joint i's placement is the product of the URDF origins from
+link i-1's frame, through fixed and locked joints, to joint i.
+
+Sidecar: the arm file's ``[fluid]``, ``[drive]``, ``[controller]``, ``[scenario]`` sections, top-level
+``name``, ``gravity``, ``slices``, ``tool`` (gripper point in the tip link's frame, default its origin),
+and ``[link.<URDF link name>]`` tables with the cylinder, buoyancy, coefficients and drive of the
+arm-file links (all optional). A link without a cylinder gets one derived from its collision
+geometry (``geometry``), recorded in ``Setup``'s derived table so that it can be printed and written.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import Shape, enclosing_cylinder
+from .model import Arm, Link, freeze
+from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
+from .schema import ArmFileError, Table
+from .settings import Setup, read_controller, read_scenario
+
+MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+@dataclass(frozen=True)
+class _Body:
+    mass: float
+    com: np.ndarray          # m, in the frame it is expressed in
+    inertia: np.ndarray      # kg m^2 about com
+
+    def moved(self, transform: np.ndarray) -> "_Body":
+        r, p = transform[:3, :3], transform[:3, 3]
+        return _Body(self.mass, r @ self.com + p, r @ self.inertia @ r.T)
+
+
+def _merge(a: _Body, b: _Body) -> _Body:
+    """Two rigid bodies in one frame as one: total mass, common centre, inertia by parallel axes."""
+    m = a.mass + b.mass
+    if m == 0.0:
+        return _Body(0.0, np.zeros(3), a.inertia + b.inertia)
+    c = (a.mass * a.com + b.mass * b.com) / m
+
+    def shifted(body):
+        d = body.com - c
+        return body.inertia + body.mass * (d @ d * np.eye(3) - np.outer(d, d))
+    return _Body(m, c, shifted(a) + shifted(b))
+
+
+def _transform(origin) -> np.ndarray:
+    return np.eye(4) if origin is None else np.array(origin, dtype=float)
+
+
+def _rotation_about(axis, angle: float) -> np.ndarray:
+    e = np.array(axis, dtype=float)
+    k = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+def _joint_motion(joint, value: float) -> np.ndarray:
+    """The transform a locked joint adds at its lock value."""
+    t = np.eye(4)
+    axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    if joint.type in ("revolute", "continuous"):
+        t[:3, :3] = _rotation_about(axis / np.linalg.norm(axis), value)
+    elif joint.type == "prismatic":
+        t[:3, 3] = axis / np.linalg.norm(axis) * value
+    return t
+
+
+def _resolver(urdf_path: Path):
+    """package://PKG/rest -> a file: PKG is a folder above the URDF, or inside one (ROS layout)."""
+    def resolve(name: str) -> str:
+        if not name.startswith("package://"):
+            return name if Path(name).is_absolute() else str(urdf_path.parent / name)
+        package, _, rest = name[len("package://"):].partition("/")
+        for folder in urdf_path.resolve().parents:
+            for candidate in ([folder / rest] if folder.name == package else []) + [folder / package / rest]:
+                if candidate.exists():
+                    return str(candidate)
+        return name
+    return resolve
+
+
+def _parse(path: Path):
+    try:
+        import yourdfpy
+    except ImportError:
+        raise ArmFileError(f"{path}: reading URDF needs the yourdfpy package: pip install yourdfpy") from None
+    try:
+        return yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
+                                  load_collision_meshes=False, filename_handler=_resolver(path))
+    except FileNotFoundError:
+        raise ArmFileError(f"{path}: no such URDF file: check the path") from None
+    except Exception as exc:                          # yourdfpy raises lxml and its own errors
+        raise ArmFileError(f"{path}: not a valid URDF: {exc}") from None
+
+
+def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:
+    if path is None:
+        return {}, "<no sidecar>", b""
+    try:
+        raw = Path(path).read_bytes()
+        return tomllib.loads(raw.decode("utf-8")), str(path), raw
+    except FileNotFoundError:
+        raise ArmFileError(f"{path}: no such hydrodynamics file: check the path") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _chain(robot, chain: Table, source: str) -> tuple[list, str, str]:
+    """The movable joints from base to tip, the base link and the tip link."""
+    joints = {j.child: j for j in robot.joints}           # each link has at most one parent joint
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    links = [l.name for l in robot.links]
+    root = next(l for l in links if l not in joints)
+    leaves = [l for l in links if l not in children]
+
+    def path(base, tip):
+        out, link = [], tip
+        while link != base:
+            if link not in joints:
+                return None
+            out.append(joints[link])
+            link = joints[link].parent
+        return out[::-1]
+
+    def movable(p):
+        return [j for j in p if j.type in MOVABLE]
+
+    base = chain.string("base", root)
+    if base not in links:
+        raise chain.fail("base", f"a link of the URDF ({', '.join(links)})", base)
+    if chain.has("tip"):
+        tip = chain.string("tip")
+        if tip not in links or path(base, tip) is None:
+            raise chain.fail("tip", f"a link below '{base}'", tip)
+    else:
+        ends = {tuple(j.name for j in movable(path(base, leaf) or [])): leaf for leaf in leaves
+                if path(base, leaf) is not None}
+        longest = max(ends, key=len)
+        if any(not set(e) <= set(longest) for e in ends):
+            tips = sorted(ends[e] for e in ends if e)
+            raise ArmFileError(f"{source}: the URDF is a tree: choose the serial chain with [chain] base = "
+                               f"\"{base}\", tip = one of {', '.join(tips)}")
+        tip = ends[longest]
+    moving = movable(path(base, tip))
+    for j in moving:
+        if j.mimic is not None:
+            raise ArmFileError(f"{source}: joint '{j.name}' of the chain mimics '{j.mimic.joint}': mimic joints "
+                               "cannot be generated; choose a chain without it or lock it ([chain] lock)")
+    for j in path(base, tip):
+        if j.type in ("floating", "planar"):
+            raise ArmFileError(f"{source}: joint '{j.name}' is {j.type}: only revolute, continuous, prismatic "
+                               "and fixed joints can be in the chain")
+    if not moving:
+        raise ArmFileError(f"{source}: no movable joint between '{base}' and '{tip}'")
+    return moving, base, tip
+
+
+def load_urdf(path, hydro=None) -> Setup:
+    """A URDF arm with its hydrodynamics sidecar (optional: defaults and derived cylinders)."""
+    path = Path(path)
+    robot = _parse(path).robot
+    data, source, raw = _sidecar(hydro)
+    top = Table(data, "", source)
+    name = top.string("name", "".join(c if c in IDENTIFIER_CHARS else "_" for c in robot.name.lower()) or "arm")
+    if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
+        raise top.fail("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name)
+    gravity = top.vector("gravity", (0.0, 0.0, -9.81))
+    slices = top.integer("slices", 10, lo=1)
+    fluid = read_fluid(top.table("fluid", {}))
+    drive_tab = top.table("drive", {}).data
+    read_drive(Table(dict(drive_tab), "drive", source, top.errors))
+    chain_tab = top.table("chain", {})
+    moving, base, tip = _chain(robot, chain_tab, source)
+    locks = chain_tab.table("lock", {})
+    lock_values = {k: locks.number(k, unit="rad | m") for k in locks.data}
+    chain_tab.done()
+    link_tables = top.table("link", {})
+    tool_tip = top.vector("tool", (0.0, 0.0, 0.0))
+    controller = read_controller(top.table("controller", {}))
+    scenario = read_scenario(top.table("scenario", {}))
+    top.done()
+    try:
+        reduced = _reduce(robot, moving, base, tip, lock_values, source, _resolver(path))
+    except FileNotFoundError as exc:
+        raise ArmFileError(f"{path}: {exc}: install the robot's mesh package, or give the cylinders of the links "
+                           "in the sidecar ([link.NAME] radius, length, axis)") from None
+    known = {l.name for l in robot.links}
+    unknown = sorted(set(link_tables.data) - known)
+    if unknown:
+        raise link_tables.fail(unknown[0], f"a link of the URDF ({', '.join(sorted(known))})", unknown[0])
+    links, derived = [], {}
+    for i, (joint, body, shapes) in enumerate(reduced):
+        t = Table(link_tables.data.get(joint.child, {}), f"link.{joint.child}", source, top.errors)
+        link_tables.used.add(joint.child)
+        cylinder = None
+        if not t.has("radius"):
+            cylinder = enclosing_cylinder(shapes, body.com)
+            derived[joint.child] = cylinder
+        hydro_ = read_hydro(t, fluid, drive_tab, tuple(body.com), cylinder)
+        t.done()
+        placement = reduced.placements[i]
+        axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        links.append(Link("prismatic" if joint.type == "prismatic" else "revolute", freeze(placement[:3, :3]),
+                          tuple(float(x) for x in placement[:3, 3]), tuple(float(x) for x in axis / np.linalg.norm(axis)),
+                          0.0, body.mass, tuple(float(x) for x in body.com), freeze(body.inertia), **hydro_))
+    top.check()
+    tool = tuple(float(x) for x in (reduced.tip_transform @ np.array([*tool_tip, 1.0]))[:3])
+    digest = hashlib.sha256(path.read_bytes() + raw).hexdigest()
+    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest)
+    return replace(Setup(arm, controller, scenario), derived=derived)
+
+
+class _Reduced(list):
+    placements: list
+    tip_transform: np.ndarray
+
+
+def _reduce(robot, moving, base, tip, lock_values, source, resolve) -> _Reduced:
+    """Per chain joint: (joint, merged body in its link frame, collision shapes in that frame);
+    plus each joint's placement in the previous chain link's frame and the tip link in the last."""
+    by_name = {l.name: l for l in robot.links}
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    chain_children = {j.child for j in moving}
+    owner_of = {}                                          # link -> (chain index, transform into its frame)
+    out, placements = _Reduced(), []
+
+    def visit(link, index, transform):
+        owner_of[link] = (index, transform)
+        for j in children.get(link, []):
+            if j.child in chain_children:
+                continue
+            if j.mimic is not None or j.type in MOVABLE:
+                value = lock_values.get(j.name, 0.0)
+            else:
+                value = 0.0
+            visit(j.child, index, transform @ _transform(j.origin) @ _joint_motion(j, value))
+
+    visit(base, -1, np.eye(4))
+    previous = base
+    for i, joint in enumerate(moving):
+        # the placement: from the previous chain link's frame through fixed/locked joints to the joint
+        hops, link = [], joint.parent
+        while link != previous:
+            parent_joint = next(j for j in robot.joints if j.child == link)
+            hops.append(parent_joint)
+            link = parent_joint.parent
+        placement = np.eye(4)
+        for j in reversed(hops):
+            value = lock_values.get(j.name, 0.0) if j.type in MOVABLE else 0.0
+            placement = placement @ _transform(j.origin) @ _joint_motion(j, value)
+        placements.append(placement @ _transform(joint.origin))
+        visit(joint.child, i, np.eye(4))
+        previous = joint.child
+    for name in lock_values:
+        if not any(j.name == name for j in robot.joints):
+            raise ArmFileError(f"{source}: field 'chain.lock.{name}': no such joint in the URDF")
+    bodies = [_Body(0.0, np.zeros(3), np.zeros((3, 3))) for _ in moving]
+    shapes = [[] for _ in moving]
+    for link_name, (index, transform) in owner_of.items():
+        if index < 0:
+            continue                                     # carried by the base: does not move
+        link = by_name[link_name]
+        if link.inertial is not None and link.inertial.mass:
+            t = transform @ _transform(link.inertial.origin)
+            body = _Body(float(link.inertial.mass), np.zeros(3), np.array(link.inertial.inertia, dtype=float))
+            bodies[index] = _merge(bodies[index], body.moved(t))
+        for c in link.collisions:
+            shapes[index].append(Shape.of(c.geometry, transform @ _transform(c.origin), resolve))
+    for joint, body, s in zip(moving, bodies, shapes):
+        out.append((joint, body, s))
+    out.placements = placements
+    out.tip_transform = owner_of[tip][1]
+    return out
