@@ -11,7 +11,7 @@ import codegen
 from codegen.simulation.trajectory import TrajectoryError, load_trajectory, quintic_through
 
 from arms import prismatic_dict, to_toml
-from tools import REPO, require_tools
+from tools import require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
