@@ -30,15 +30,16 @@ static double draw(long trial) {
   return trial % 4 == 1 ? special[(int)((u + 2.0) * 1.25) % 5] : u;
 }
 
-/* 1 when st and c agree: bit for bit (double), within 1e-5 of the output's scale (float) */
+/* 1 when st and c agree: bit for bit (tolerance 0), else within tolerance of the output's scale */
 static int agree(const casadi_real *st, const casadi_real *c, int n, double *worst) {
+  const double tolerance = {{ tolerance }};
   double scale = 1.0, diff = 0.0;
   int i;
-  if ({{ real_is_double }}) return memcmp(st, c, (size_t)n * sizeof *c) == 0;
+  if (tolerance == 0.0) return memcmp(st, c, (size_t)n * sizeof *c) == 0;
   for (i = 0; i < n; i++) scale = fabs((double)c[i]) > scale ? fabs((double)c[i]) : scale;
   for (i = 0; i < n; i++) diff = fabs((double)st[i] - (double)c[i]) > diff ? fabs((double)st[i] - (double)c[i]) : diff;
   if (diff / scale > *worst) *worst = diff / scale;
-  return diff <= 1e-5 * scale;
+  return diff <= tolerance * scale;
 }
 {% for b in blocks %}
 

@@ -26,6 +26,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
 TRIALS = 1000                  # random inputs per block
 LREAL_TOL = 0                  # LREAL blocks vs double C: bit for bit
+TANH_TOL = 1e-13               # the ST tanh helper vs C's tanh, relative to the output's scale
 SCHEMA = REPO.parent / "shared" / "tools" / "tc6_xml_v201.xsd"
 ARMS = {"puma3": None, "cartesian4": prismatic_dict, "six": six_dof_dict}
 
@@ -169,3 +170,19 @@ def test_operation_coverage_against_c(tmp_path):
     build = compile_st(codegen.default_setup(), tmp_path / "plc", "double", exports=[export], matiec=matiec)
     result = compare_blocks(build, tmp_path, 20000)
     assert result["puma3_coverage"]["agree"] == 20000, result
+
+
+def test_tanh_helper_has_the_same_values_as_c(tmp_path):
+    """IEC has no tanh: the helper (series near 0, EXP elsewhere) against C's tanh, |x| up to 2 and
+    beyond overflow of EXP(2x)."""
+    require_tools("gcc")
+    matiec = require_matiec()
+    x = ca.SX.sym("x", 4)
+    f = ca.Function("puma3_tanh_check", [x], [ca.vertcat(ca.tanh(x), ca.tanh(1e-3 * x), ca.tanh(400 * x))],
+                    ["x"], ["y"])
+    export = Export(f, "tanh", (Port("x", "-", ""),), (Port("y", "-", ""),))
+    build = compile_st(codegen.default_setup(), tmp_path / "plc", "double", exports=[export], matiec=matiec)
+    assert "FUNCTION puma3_tanh : LREAL" in (build.st_dir / "puma3.st").read_text()
+    result = compare_blocks(build, tmp_path, 20000, tolerance=TANH_TOL)
+    print(f"tanh helper: worst relative difference {result['puma3_tanh_check']['worst_relative']:.1e}")
+    assert result["puma3_tanh_check"]["agree"] == 20000, result

@@ -169,3 +169,17 @@ def test_structurally_sparse_mass_matrix_is_exported_dense(tmp_path):
         args = random_inputs(f, rng, zero_velocity=False)
         ref, got = casadi_outputs(f, args)[0], call_flat(dll, f, args)[0]
         assert got.shape == (9,) and np.array_equal(ref, got), (ref, got)
+
+
+def test_generate_writes_the_derived_cylinders_next_to_the_code(tmp_path):
+    import subprocess
+    import sys
+    import tomllib
+    out = tmp_path / "ur5"
+    proc = subprocess.run([sys.executable, "-m", "codegen", "generate", str(robot(UR5)), "--out", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "derived cylinder of upper_arm_link" in proc.stdout
+    tables = tomllib.loads((out / "ur5_fluid.toml").read_text())["link"]
+    assert len(tables) == 6 and all(t["radius"] > 0 and t["length"] > 0 for t in tables.values())
+    assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "ur5.c", "ur5.h", "ur5_fluid.toml"]
