@@ -18,7 +18,6 @@ geometry (``geometry``), recorded in ``Setup``'s derived table so that it can be
 from __future__ import annotations
 
 import hashlib
-import math
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -26,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import Shape, enclosing_cylinder
-from .model import Arm, Link, freeze
+from .model import Arm, Link, freeze, rotation_about
 from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
 from .schema import ArmFileError, Table
 from .settings import Setup, read_controller, read_scenario
@@ -62,18 +61,12 @@ def _transform(origin) -> np.ndarray:
     return np.eye(4) if origin is None else np.array(origin, dtype=float)
 
 
-def _rotation_about(axis, angle: float) -> np.ndarray:
-    e = np.array(axis, dtype=float)
-    k = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
-
-
 def _joint_motion(joint, value: float) -> np.ndarray:
     """The transform a locked joint adds at its lock value."""
     t = np.eye(4)
     axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
     if joint.type in ("revolute", "continuous"):
-        t[:3, :3] = _rotation_about(axis / np.linalg.norm(axis), value)
+        t[:3, :3] = rotation_about(axis / np.linalg.norm(axis), value)
     elif joint.type == "prismatic":
         t[:3, 3] = axis / np.linalg.norm(axis) * value
     return t

@@ -12,13 +12,12 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-import jinja2
 
 from ..description.settings import Setup
 from ..export.catalog import all_exports
-from ..export.render import render, render_st, write
+from ..export.render import environment, render, render_st, write
 from ..export.st_emitter import st_name
-from ..paths import BENCH_SOURCES, TEMPLATES, ToolMissing
+from ..paths import BENCH_SOURCES, ToolMissing
 from ..tools import run_checked
 
 VELOCITY_PORTS = ("qd", "v0", "w0", "dw0", "a0")
@@ -69,11 +68,6 @@ def compile_st(setup: Setup, folder: Path, precision: str = "double", exports=No
     return PlcBuild(setup, exports, precision, c_dir, st_dir, iec_dir, matiec)
 
 
-def _environment() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
-                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
-
-
 def _blocks(exports) -> list[dict]:
     """Each PLC block as the driver sees it: matiec's upper-case struct and member names."""
     def port(name, numel, velocity=False):
@@ -107,7 +101,7 @@ def driver(build: PlcBuild, folder: Path, tolerance: float | None = None) -> Pat
     if tolerance is None:
         tolerance = 0.0 if build.precision == "double" else REAL_TOL
     src = folder / "plc_driver.c"
-    src.write_text(_environment().get_template("plc_driver.in.c").render(
+    src.write_text(environment().get_template("plc_driver.in.c").render(
         name=build.setup.arm.name, blocks=_blocks(build.exports), tolerance=repr(float(tolerance))))
     return _gcc(build, [src], folder / "plc_driver")
 
@@ -131,6 +125,6 @@ def controller_shim(build: PlcBuild, folder: Path) -> Path:
     signature (see templates/plc_shim.in.c), for the harness's ST_SHIM option."""
     name = build.setup.arm.name
     src = folder / "st_controller.c"
-    src.write_text(_environment().get_template("plc_shim.in.c").render(
+    src.write_text(environment().get_template("plc_shim.in.c").render(
         name=name, controller=f"{name}_controller".upper(), n=build.setup.arm.n))
     return src

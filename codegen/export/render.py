@@ -83,7 +83,8 @@ def _joints_view(arm: Arm) -> list[dict]:
             for i, (link, u) in enumerate(zip(arm.links, map(joint_units, arm.links)))]
 
 
-def _environment(autoescape: bool = False) -> jinja2.Environment:
+def environment(autoescape: bool = False) -> jinja2.Environment:
+    """The templates of templates/ (strict: an undefined name is an error)."""
     return jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
                               keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=autoescape)
 
@@ -118,8 +119,8 @@ def render_st(setup: Setup, exports: list[Export], precision: str = "double") ->
     helpers = [tanh_function(name, real)] if any(b["uses_tanh"] for b in blocks) else []
     context = dict(_header_context(setup), real=real, blocks=blocks, controller=controller, helpers=helpers,
                    renamed=renamed, precision_option="" if precision == "double" else f" --precision {precision}")
-    return {f"{name}.st": _environment().get_template("model.in.st").render(context),
-            f"{name}.xml": _environment(autoescape=True).get_template("model.in.xml").render(context)}
+    return {f"{name}.st": environment().get_template("model.in.st").render(context),
+            f"{name}.xml": environment(autoescape=True).get_template("model.in.xml").render(context)}
 
 
 def render(setup: Setup, exports: list[Export], precision: str = "double") -> dict[str, str]:
@@ -127,7 +128,7 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
     for e in exports:
         check_ports(e)
     arm, period = setup.arm, setup.controller.control_period
-    env = _environment()
+    env = environment()
     real = "double" if precision == "double" else "float"
     period_ns = period * 1e9
     context = dict(_header_context(setup), guard=f"{arm.name.upper()}_H", prefix=arm.name.upper(), real=real,
