@@ -7,7 +7,7 @@ Pipeline, one subpackage per stage: ``description`` (arm file -> frozen values) 
 """
 from .version import __version__
 from .description.model import Arm, without_fluid
-from .description.reader import default_arm, default_setup, load_arm, load_setup
+from .description.load import default_arm, default_setup, load_arm, load_setup
 from .description.schema import ArmFileError
 from .description.settings import Controller, Scenario, Setup
 from .model.dynamics import bias, forward_dynamics, gripper_position, inverse_dynamics, mass_matrix

@@ -9,7 +9,7 @@ import casadi as ca
 import pytest
 
 import codegen
-from codegen.description.reader import load_setup
+from codegen.description.load import load_setup
 from codegen.embedded.plc import compare_blocks, compile_st, controller_shim
 from codegen.export.catalog import all_exports
 from codegen.export.ir import UnsupportedOperation, kernel

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.description.reader import load_setup, setup_from_dict
+from codegen.description.load import load_setup
+from codegen.description.reader import setup_from_dict
 from codegen.export.catalog import all_exports
 from codegen.export.render import render, write
 

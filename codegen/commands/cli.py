@@ -13,7 +13,7 @@ import warnings
 from pathlib import Path
 
 from ..version import __version__
-from ..description.reader import load_setup
+from ..description.load import load_setup
 from ..description.schema import ArmFileError
 from ..export.ir import UnsupportedOperation
 from ..paths import DEFAULT_ARM, ToolMissing, UsageError

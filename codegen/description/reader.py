@@ -1,4 +1,5 @@
-"""The arm-file reader: TOML -> validated ``Setup`` (arm, controller, scenario).
+"""The arm-file reader: TOML -> validated ``Setup`` (arm, controller, scenario); ``load`` picks it or
+the URDF reader by the file's kind.
 
 Every error names the file, the field and the fix (``ArmFileError``); unknown keys are errors.
 Files may be written in standard DH (``convention = "standard"``); link-attached vectors and
@@ -18,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..paths import DEFAULT_ARM
 from .dh import modified_offsets, placement, standard_to_modified
 from .model import Arm, Drive, Fluid, Link, LinkFluid, freeze
 from .schema import REQUIRED, ArmFileError, Table, duplicate_key
@@ -30,15 +30,9 @@ DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad"
                    k_v="N m s/rad", M_fr="N m")
 
 
-def load_setup(path, hydro=None) -> Setup:
-    """Load and validate an arm file, or a URDF (``*.urdf``) with its hydrodynamics sidecar
-    ``hydro``: the arm and the settings next to it."""
+def read_arm_file(path) -> Setup:
+    """Load and validate an arm file (TOML): the arm and the settings next to it."""
     path = Path(path)
-    if path.suffix.lower() == ".urdf":
-        from .urdf import load_urdf
-        return load_urdf(path, hydro)
-    if hydro is not None:
-        raise ArmFileError(f"{hydro}: a hydrodynamics sidecar goes with a URDF, not with the arm file {path}")
     try:
         raw = path.read_bytes()
         data = tomllib.loads(raw.decode("utf-8"))
@@ -53,22 +47,6 @@ def load_setup(path, hydro=None) -> Setup:
         raise ArmFileError(f"{path}: {twice}" if twice else f"{path}: not valid TOML: {exc}") from None
     setup = setup_from_dict(data, str(path))
     return replace(setup, arm=replace(setup.arm, sha256=hashlib.sha256(raw).hexdigest()))
-
-
-def load_arm(path, hydro=None) -> Arm:
-    """Load and validate an arm file (or a URDF with its sidecar); raises ArmFileError naming file,
-    field and fix."""
-    return load_setup(path, hydro).arm
-
-
-def default_setup() -> Setup:
-    """The built-in 3-DOF PUMA-type arm of the paper's section 6, with its settings."""
-    return load_setup(DEFAULT_ARM)
-
-
-def default_arm() -> Arm:
-    """The built-in 3-DOF PUMA-type arm of the paper's section 6."""
-    return default_setup().arm
 
 
 def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
