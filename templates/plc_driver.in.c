@@ -3,8 +3,9 @@
  *   plc_driver compare TRIALS   per block: "<name> <bit-identical> <trials> <worst relative>"
  *   plc_driver time REPEATS     per block: "<name> <ns per call, ST> <ns per call, C>"
  * Inputs are pseudo-random in [-2, 2] (xorshift64*); in every 4th trial (from the second) they are
- * drawn from {-1, -0, +0, 0.5, 1} instead, so that ties and signed zeros occur; velocities are zero
- * in every 5th trial. */
+ * drawn from {-1, -0, +0, 0.5, 1} instead (and NaN, +-inf when asked), so that ties and signed
+ * zeros occur; velocities are zero in every 5th trial. Agreement: the same NaN positions, and
+ * otherwise bit for bit (tolerance 0) or within the tolerance of the output's scale. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,9 +26,10 @@ static double uniform(void) {
 }
 
 static double draw(long trial) {
-  static const double special[5] = {-1.0, -0.0, 0.0, 0.5, 1.0};
+  static const double special[8] = {-1.0, -0.0, 0.0, 0.5, 1.0, NAN, INFINITY, -INFINITY};
   const double u = uniform();
-  return trial % 4 == 1 ? special[(int)((u + 2.0) * 1.25) % 5] : u;
+  const int kinds = {{ specials }};   /* 5: finite specials only; 8: NaN and +-inf too */
+  return trial % 4 == 1 ? special[(int)((u + 2.0) * 0.25 * kinds) % kinds] : u;
 }
 
 /* 1 when st and c agree: bit for bit (tolerance 0), else within tolerance of the output's scale */
@@ -35,9 +37,23 @@ static int agree(const casadi_real *st, const casadi_real *c, int n, double *wor
   const double tolerance = {{ tolerance }};
   double scale = 1.0, diff = 0.0;
   int i;
-  if (tolerance == 0.0) return memcmp(st, c, (size_t)n * sizeof *c) == 0;
-  for (i = 0; i < n; i++) scale = fabs((double)c[i]) > scale ? fabs((double)c[i]) : scale;
-  for (i = 0; i < n; i++) diff = fabs((double)st[i] - (double)c[i]) > diff ? fabs((double)st[i] - (double)c[i]) : diff;
+  for (i = 0; i < n; i++)      /* NaN where the other has none: never agreement */
+    if (isnan((double)st[i]) != isnan((double)c[i])) return 0;
+  if (tolerance == 0.0) {       /* bit for bit; two NaNs agree whatever their sign and payload */
+    for (i = 0; i < n; i++)
+      if (!isnan((double)c[i]) && memcmp(&st[i], &c[i], sizeof c[i]) != 0) return 0;
+    return 1;
+  }
+  for (i = 0; i < n; i++)
+    if (isfinite((double)c[i])) scale = fabs((double)c[i]) > scale ? fabs((double)c[i]) : scale;
+  for (i = 0; i < n; i++) {
+    if (isnan((double)c[i])) continue;
+    if (isinf((double)c[i])) {
+      if (st[i] != c[i]) return 0;
+      continue;
+    }
+    diff = fabs((double)st[i] - (double)c[i]) > diff ? fabs((double)st[i] - (double)c[i]) : diff;
+  }
   if (diff / scale > *worst) *worst = diff / scale;
   return diff <= tolerance * scale;
 }

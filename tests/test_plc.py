@@ -153,8 +153,9 @@ def test_unknown_operation_and_unwritable_constant_are_refused_by_name():
 
 
 def test_operation_coverage_against_c(tmp_path):
-    """Every operation the IR knows, with ties, signed zeros and NaN where C and IEC could differ,
-    in one block compared with its C on random and special inputs."""
+    """Every operation the IR knows in one block, compared with its C on random inputs and on ties,
+    signed zeros, NaN and +-inf (where fmax/fmin/sign/comparisons of C and IEC could differ): bit for
+    bit, NaN in the same places (a NaN's sign bit is not compared: IEC's ABS keeps it, fabs clears it)."""
     require_tools("gcc")
     matiec = require_matiec()
     a, b = ca.SX.sym("a", 4), ca.SX.sym("b", 4)
@@ -168,7 +169,7 @@ def test_operation_coverage_against_c(tmp_path):
                                                                  "lt", "le", "eq", "ne", "not", "and", "or",
                                                                  "if_else_zero"}
     build = compile_st(codegen.default_setup(), tmp_path / "plc", "double", exports=[export], matiec=matiec)
-    result = compare_blocks(build, tmp_path, 20000)
+    result = compare_blocks(build, tmp_path, 20000, nonfinite=True)
     assert result["puma3_coverage"]["agree"] == 20000, result
 
 

@@ -97,3 +97,19 @@ def test_another_arm_without_a_trajectory_is_told_what_to_give(tmp_path):
 def test_missing_trajectory_file(tmp_path):
     proc = _cli("run", "--trajectory", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"), cwd=tmp_path)
     assert proc.returncode == 2 and "no such trajectory file" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [1.00005, 1, 1, 1]]\n', "not a multiple of the control period"),
+    ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [0.2, 1, 1, 1]]\n', "not after scenario.settle"),
+])
+def test_trajectory_end_must_be_on_the_grid_and_after_the_settle_time(text, fragment, tmp_path):
+    path = tmp_path / "t.toml"
+    path.write_text(text)
+    with pytest.raises(TrajectoryError, match=fragment):
+        load_trajectory(path, codegen.default_setup())
+
+
+def test_a_folder_as_trajectory_is_refused(tmp_path):
+    with pytest.raises(TrajectoryError, match="cannot read the trajectory file"):
+        load_trajectory(tmp_path, codegen.default_setup())

@@ -89,8 +89,9 @@ def test_locked_finger_at_a_given_value_matches_pinocchio(tmp_path):
 def test_underwater_urdf_arm_derives_cylinders_generates_and_equals_casadi(which, chain, tmp_path, capsys):
     urdf = robot(which)
     setup = load_setup(urdf, sidecar(tmp_path, chain))
-    assert setup.arm.has_fluid and set(setup.derived) == {link for link in setup.derived}
-    assert len(setup.derived) == setup.arm.n, "every chain link without a sidecar cylinder gets a derived one"
+    chain_links = {"ur5": ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
+                           "wrist_3_link"], "panda": [f"panda_link{i}" for i in range(1, 8)]}[setup.arm.name]
+    assert setup.arm.has_fluid and list(setup.derived) == chain_links, "every chain link gets a derived cylinder"
     for link, c in setup.derived.items():
         assert c["radius"] > 0.01 and c["length"] > 0.01, (link, c)
         print(f"{link}: r {c['radius']:.4f} m, l {c['length']:.4f} m, origin {np.round(c['origin'], 4).tolist()}, "
@@ -184,3 +185,69 @@ def test_generate_writes_the_derived_cylinders_next_to_the_code(tmp_path):
     tables = tomllib.loads((out / "ur5_fluid.toml").read_text())["link"]
     assert len(tables) == 6 and all(t["radius"] > 0 and t["length"] > 0 for t in tables.values())
     assert sorted(p.name for p in out.iterdir()) == ["CMakeLists.txt", "ur5.c", "ur5.h", "ur5_fluid.toml"]
+
+
+SMALL = """<robot name="small">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0 0 0.1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><geometry><cylinder radius="0.05" length="0.3"/></geometry></collision></link>
+  <link name="l2"><inertial><mass value="0.5"/><origin xyz="0 0 0.1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><geometry><box size="0.1 0.05 0.4"/></geometry></collision></link>
+  <link name="l3"><inertial><mass value="0.2"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+    <collision><geometry><sphere radius="0.04"/></geometry></collision></link>
+  <link name="tool0"/><link name="camera"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 {axis}"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/>
+    <axis xyz="0 0 1"/><limit lower="0" upper="0.5" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0 0 0.4"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="t" type="fixed"><parent link="l3"/><child link="tool0"/><origin xyz="0 0 0.15"/></joint>
+  <joint name="c" type="fixed"><parent link="l3"/><child link="camera"/><origin xyz="0.05 0.03 0"/></joint>
+</robot>"""
+
+
+def small(tmp_path, axis="1"):
+    path = tmp_path / "small.urdf"
+    path.write_text(SMALL.format(axis=axis))
+    return path
+
+
+def test_primitives_give_the_stated_equivalent_cylinders_and_the_tip_is_the_last_moving_link(tmp_path):
+    setup = load_setup(small(tmp_path))
+    c1, c2, c3 = (setup.derived[k] for k in ("l1", "l2", "l3"))
+    assert (c1["radius"], c1["length"]) == (0.05, 0.3) and c1["how"] == "collision cylinder"
+    assert c2["length"] == 0.4 and abs(c2["radius"] - math.sqrt(0.1 * 0.05 / math.pi)) < 1e-15
+    assert c3["radius"] == 0.04 and abs(c3["length"] - 4 * 0.04 / 3) < 1e-15
+    assert setup.arm.tool == (0.0, 0.0, 0.0), "two fixed leaves (tool0, camera): the tip is l3 itself"
+
+
+def test_a_locked_chain_joint_leaves_the_chain(tmp_path):
+    setup = load_setup(small(tmp_path), sidecar(tmp_path, '[fluid]\nmedium = "none"\n[chain.lock]\nj2 = 0.2\n'))
+    assert setup.arm.n == 2 and [l.joint for l in setup.arm.links] == ["revolute", "revolute"]
+    model = pinocchio_reduced(small(tmp_path), ("j2",), {"j2": 0.2})
+    q, qd, qdd = np.array([0.3, -0.4]), np.array([1.0, 2.0]), np.array([0.5, -1.0])
+    ours = np.array(codegen.inverse_dynamics(setup.arm)(q=q, qd=qd, qdd=qdd)["tau"]).ravel()
+    assert np.abs(ours - pin.rnea(model, model.createData(), q, qd, qdd)).max() < RNEA_TOL
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ('[link.tool0]\nradius = 0.1\nlength = 0.2\naxis = [0, 0, 1]\n', "'tool0' is fixed to chain link 'l3'"),
+    ('[link.l2]\nlength = 2.0\n', "the whole cylinder (radius, length, axis; origin optional) or none"),
+    ('link = {l1 = 3}\n', "'link.l1': expected a table"),
+    ('[chain]\nbase = 3\n', "'chain.base': expected a string, got 3"),
+])
+def test_bad_sidecars_are_refused_by_field(text, fragment, tmp_path):
+    with pytest.raises(codegen.ArmFileError) as info:
+        load_setup(small(tmp_path), sidecar(tmp_path, text))
+    assert fragment in str(info.value), str(info.value)
+
+
+def test_a_zero_joint_axis_and_a_folder_as_sidecar_are_refused(tmp_path):
+    with pytest.raises(codegen.ArmFileError, match="joint 'j1' has a zero axis"):
+        load_setup(small(tmp_path, axis="0"))
+    with pytest.raises(codegen.ArmFileError, match="cannot read the hydrodynamics file"):
+        load_setup(small(tmp_path), tmp_path)

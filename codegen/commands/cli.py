@@ -7,8 +7,10 @@ or run exit status 1.
 from __future__ import annotations
 
 import argparse
+import shutil
 import subprocess
 import sys
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -105,9 +107,11 @@ def _cmd_report(args) -> int:
 def _cmd_bench(args) -> int:
     from .bench import print_bench, run_bench
     out = _out_file(args.out, "bench.json")
-    result = run_bench(load(args.arm_file, args.hydro), out.parent, args.quick)
-    if out.name != "bench.json":
-        (out.parent / "bench.json").replace(out)
+    with tempfile.TemporaryDirectory() as tmp:     # only out and scaling.png beside it are written
+        result = run_bench(load(args.arm_file, args.hydro), Path(tmp), args.quick)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(str(Path(tmp) / "bench.json"), out)
+        shutil.move(str(Path(tmp) / "scaling.png"), out.parent / "scaling.png")
     print_bench(result)
     print(f"wrote {out} and {out.parent / 'scaling.png'}")
     return 0

@@ -24,6 +24,7 @@ def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis
     """Everything into ``out`` (a .json file path); returns the report."""
     progress = progress or Progress()
     require("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
+    ref = reference(setup, trajectory)          # first: a bad trajectory fails before minutes of builds
     report = {"arm": setup.arm.name, "target": "Cortex-M4F (" + " ".join(M4F) + "), gcc -O2 " + " ".join(MATH_C_FLAGS),
               "functions": {}, "firmware": {}}
     with tempfile.TemporaryDirectory() as t:
@@ -32,7 +33,7 @@ def embedded_report(setup: Setup, out: Path, vectors_count: int = 1000, analysis
             progress(f"compiling each function alone for the M4F ({precision})")
             report["functions"][precision] = function_costs(setup, precision, tmp)
         progress(f"recording {vectors_count} controller_step calls from the host closed loop")
-        vectors = record_vectors(setup, reference(setup, trajectory), vectors_count)
+        vectors = record_vectors(setup, ref, vectors_count)
         for precision in PRECISIONS:
             progress(f"firmware test under QEMU ({precision})")
             report["firmware"][precision] = firmware_run(setup, precision, vectors, tmp)

@@ -64,11 +64,10 @@ def _transform(origin) -> np.ndarray:
 def _joint_motion(joint, value: float) -> np.ndarray:
     """The transform a locked joint adds at its lock value."""
     t = np.eye(4)
-    axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
     if joint.type in ("revolute", "continuous"):
-        t[:3, :3] = rotation_about(axis / np.linalg.norm(axis), value)
+        t[:3, :3] = rotation_about(_unit_axis(joint, "the URDF"), value)
     elif joint.type == "prismatic":
-        t[:3, 3] = axis / np.linalg.norm(axis) * value
+        t[:3, 3] = _unit_axis(joint, "the URDF") * value
     return t
 
 
@@ -108,19 +107,25 @@ def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:
         return tomllib.loads(raw.decode("utf-8")), str(path), raw
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such hydrodynamics file: check the path") from None
+    except OSError as exc:
+        raise ArmFileError(f"{path}: cannot read the hydrodynamics file: {exc.strerror}") from None
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
 
 
-def _chain(robot, chain: Table, source: str) -> tuple[list, str, str]:
-    """The movable joints from base to tip, the base link and the tip link."""
+def _chain(robot, chain: Table, source: str, locked: set) -> tuple[list, str, str]:
+    """The movable joints from base to tip that are not locked, the base link and the tip link.
+    Without ``[chain] tip``: the single serial chain's last moving link; a tree is refused."""
     joints = {j.child: j for j in robot.joints}           # each link has at most one parent joint
     children: dict[str, list] = {}
     for j in robot.joints:
         children.setdefault(j.parent, []).append(j)
     links = [l.name for l in robot.links]
-    root = next(l for l in links if l not in joints)
+    roots = [l for l in links if l not in joints]
     leaves = [l for l in links if l not in children]
+    if len(roots) != 1 or not leaves:
+        raise ArmFileError(f"{source}: the URDF's links do not form one tree (roots {roots}, leaves {leaves}): "
+                           "check the joints' parent and child links")
 
     def path(base, tip):
         out, link = [], tip
@@ -132,29 +137,33 @@ def _chain(robot, chain: Table, source: str) -> tuple[list, str, str]:
         return out[::-1]
 
     def movable(p):
-        return [j for j in p if j.type in MOVABLE]
+        return [j for j in p if j.type in MOVABLE and j.name not in locked]
 
-    base = chain.string("base", root)
+    errors = len(chain.errors)
+    base = chain.string("base", roots[0])
+    tip = chain.string("tip", "") if chain.has("tip") else None
+    if len(chain.errors) > errors:
+        chain.check()
     if base not in links:
         raise chain.fail("base", f"a link of the URDF ({', '.join(links)})", base)
-    if chain.has("tip"):
-        tip = chain.string("tip")
+    if tip is not None:
         if tip not in links or path(base, tip) is None:
             raise chain.fail("tip", f"a link below '{base}'", tip)
     else:
-        ends = {tuple(j.name for j in movable(path(base, leaf) or [])): leaf for leaf in leaves
+        ends = {leaf: tuple(j.name for j in movable(path(base, leaf))) for leaf in leaves
                 if path(base, leaf) is not None}
-        longest = max(ends, key=len)
-        if any(not set(e) <= set(longest) for e in ends):
-            tips = sorted(ends[e] for e in ends if e)
+        longest = max(ends.values(), key=len)
+        if not longest or any(not set(e) <= set(longest) for e in ends.values()):
+            tips = sorted(leaf for leaf, e in ends.items() if e)
             raise ArmFileError(f"{source}: the URDF is a tree: choose the serial chain with [chain] base = "
                                f"\"{base}\", tip = one of {', '.join(tips)}")
-        tip = ends[longest]
+        tip = next(j for j in robot.joints if j.name == longest[-1]).child   # the last moving link
     moving = movable(path(base, tip))
     for j in moving:
         if j.mimic is not None:
             raise ArmFileError(f"{source}: joint '{j.name}' of the chain mimics '{j.mimic.joint}': mimic joints "
-                               "cannot be generated; choose a chain without it or lock it ([chain] lock)")
+                               f"cannot be generated; choose a chain without it or lock it ([chain.lock] "
+                               f"{j.name} = value)")
     for j in path(base, tip):
         if j.type in ("floating", "planar"):
             raise ArmFileError(f"{source}: joint '{j.name}' is {j.type}: only revolute, continuous, prismatic "
@@ -162,6 +171,14 @@ def _chain(robot, chain: Table, source: str) -> tuple[list, str, str]:
     if not moving:
         raise ArmFileError(f"{source}: no movable joint between '{base}' and '{tip}'")
     return moving, base, tip
+
+
+def _unit_axis(joint, source: str) -> np.ndarray:
+    axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    norm = np.linalg.norm(axis)
+    if not norm > 1e-12:
+        raise ArmFileError(f"{source}: joint '{joint.name}' has a zero axis: give <axis xyz=...> a direction")
+    return axis / norm
 
 
 def load_urdf(path, hydro=None) -> Setup:
@@ -179,9 +196,13 @@ def load_urdf(path, hydro=None) -> Setup:
     drive_tab = top.table("drive", {}).data
     read_drive(Table(dict(drive_tab), "drive", source, top.errors))
     chain_tab = top.table("chain", {})
-    moving, base, tip = _chain(robot, chain_tab, source)
     locks = chain_tab.table("lock", {})
     lock_values = {k: locks.number(k, unit="rad | m") for k in locks.data}
+    try:
+        moving, base, tip = _chain(robot, chain_tab, source, set(lock_values))
+    except ArmFileError as exc:                 # reported with the errors found so far
+        top.errors.append(str(exc))
+        top.check()
     chain_tab.done()
     link_tables = top.table("link", {})
     tool_tip = top.vector("tool", (0.0, 0.0, 0.0))
@@ -193,24 +214,27 @@ def load_urdf(path, hydro=None) -> Setup:
     except FileNotFoundError as exc:
         raise ArmFileError(f"{path}: {exc}: install the robot's mesh package, or give the cylinders of the links "
                            "in the sidecar ([link.NAME] radius, length, axis)") from None
-    known = {l.name for l in robot.links}
-    unknown = sorted(set(link_tables.data) - known)
-    if unknown:
-        raise link_tables.fail(unknown[0], f"a link of the URDF ({', '.join(sorted(known))})", unknown[0])
+    _check_link_tables(link_tables, robot, moving, reduced.owner)
     links, derived = [], {}
     for i, (joint, body, shapes) in enumerate(reduced):
-        t = Table(link_tables.data.get(joint.child, {}), f"link.{joint.child}", source, top.errors)
-        link_tables.used.add(joint.child)
+        t = link_tables.table(joint.child, {})
         cylinder = None
-        if not t.has("radius"):
+        given = [k for k in ("radius", "length", "axis", "origin") if t.has(k)]
+        if not given:
             cylinder = enclosing_cylinder(shapes, body.com)
             derived[joint.child] = cylinder
+        else:
+            for key in ("radius", "length", "axis"):
+                if not t.has(key):
+                    t.error(key, "the whole cylinder (radius, length, axis; origin optional) or none of it "
+                                 f"(derived from the collision geometry); given only {', '.join(given)}")
+                    cylinder = {"radius": 1.0, "length": 1.0, "axis": (0.0, 0.0, 1.0)}   # placeholder
         hydro_ = read_hydro(t, fluid, drive_tab, tuple(body.com), cylinder)
         t.done()
         placement = reduced.placements[i]
-        axis = np.array(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        axis = _unit_axis(joint, source)
         links.append(Link("prismatic" if joint.type == "prismatic" else "revolute", freeze(placement[:3, :3]),
-                          tuple(float(x) for x in placement[:3, 3]), tuple(float(x) for x in axis / np.linalg.norm(axis)),
+                          tuple(float(x) for x in placement[:3, 3]), tuple(float(x) for x in axis),
                           0.0, body.mass, tuple(float(x) for x in body.com), freeze(body.inertia), **hydro_))
     top.check()
     tool = tuple(float(x) for x in (reduced.tip_transform @ np.array([*tool_tip, 1.0]))[:3])
@@ -222,6 +246,24 @@ def load_urdf(path, hydro=None) -> Setup:
 class _Reduced(list):
     placements: list
     tip_transform: np.ndarray
+    owner: dict                # URDF link -> the chain index it moves with (-1: the base)
+
+
+def _check_link_tables(tables: Table, robot, moving, owner: dict) -> None:
+    """Sidecar link tables name chain links; a merged link's table would be ignored: refuse it."""
+    chain_links = [j.child for j in moving]
+    for name, value in tables.data.items():
+        tables.used.add(name)
+        if not isinstance(value, dict):
+            tables.error(name, "a table of the link's cylinder, buoyancy, fluid and drive", value)
+        elif name in chain_links:
+            continue
+        elif name in owner:
+            carrier = "the base" if owner[name] < 0 else f"chain link '{chain_links[owner[name]]}'"
+            tables.error(name, f"a moving link of the chain ({', '.join(chain_links)}); '{name}' is fixed to "
+                               f"{carrier}: give its cylinder there")
+        else:
+            tables.error(name, f"a link of the URDF ({', '.join(l.name for l in robot.links)})", name)
 
 
 def _reduce(robot, moving, base, tip, lock_values, source, resolve) -> _Reduced:
@@ -281,4 +323,5 @@ def _reduce(robot, moving, base, tip, lock_values, source, resolve) -> _Reduced:
         out.append((joint, body, s))
     out.placements = placements
     out.tip_transform = owner_of[tip][1]
+    out.owner = {link: index for link, (index, _) in owner_of.items()}
     return out

@@ -95,20 +95,22 @@ def _gcc(build: PlcBuild, sources: list[Path], exe: Path, extra: list[str] = ())
 REAL_TOL = 1e-5     # REAL blocks vs float C, relative to the output's scale (LREAL: bit for bit)
 
 
-def driver(build: PlcBuild, folder: Path, tolerance: float | None = None) -> Path:
+def driver(build: PlcBuild, folder: Path, tolerance: float | None = None, nonfinite: bool = False) -> Path:
     """The compare/time driver of every block (see templates/plc_driver.in.c); ``tolerance``:
-    0 for bit for bit (the LREAL default), REAL_TOL for float."""
+    0 for bit for bit (the LREAL default), REAL_TOL for float; ``nonfinite``: NaN, +-inf inputs too."""
     if tolerance is None:
         tolerance = 0.0 if build.precision == "double" else REAL_TOL
     src = folder / "plc_driver.c"
     src.write_text(environment().get_template("plc_driver.in.c").render(
-        name=build.setup.arm.name, blocks=_blocks(build.exports), tolerance=repr(float(tolerance))))
+        name=build.setup.arm.name, blocks=_blocks(build.exports), tolerance=repr(float(tolerance)),
+        specials=8 if nonfinite else 5))
     return _gcc(build, [src], folder / "plc_driver")
 
 
-def compare_blocks(build: PlcBuild, folder: Path, trials: int = 1000, tolerance: float | None = None) -> dict:
+def compare_blocks(build: PlcBuild, folder: Path, trials: int = 1000, tolerance: float | None = None,
+                   nonfinite: bool = False) -> dict:
     """Per block: trials, how many agreed (bit for bit in LREAL, REAL_TOL in REAL), worst relative."""
-    out = run_checked([driver(build, folder, tolerance), "compare", trials], "comparing ST with C").stdout
+    out = run_checked([driver(build, folder, tolerance, nonfinite), "compare", trials], "comparing ST with C").stdout
     rows = [line.split() for line in out.splitlines()]
     return {name: {"agree": int(same), "trials": int(n), "worst_relative": float(worst)} for name, same, n, worst in rows}
 

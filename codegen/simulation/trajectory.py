@@ -225,6 +225,8 @@ def load_trajectory(path, setup: Setup) -> Reference:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise TrajectoryError(f"{path}: no such trajectory file: check the path") from None
+    except OSError as exc:
+        raise TrajectoryError(f"{path}: cannot read the trajectory file: {exc.strerror}") from None
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise TrajectoryError(f"{path}: not valid TOML: {exc}") from None
     t = Table(data, "", str(path))
@@ -247,6 +249,13 @@ def load_trajectory(path, setup: Setup) -> Reference:
     knots = table[:, 0]
     if knots[0] != 0.0 or not np.all(np.diff(knots) > 0):
         raise TrajectoryError(f"{path}: field 'waypoints': times must start at 0 and increase, got {knots.tolist()}")
+    steps = knots[-1] / ts
+    if abs(steps - round(steps)) > 1e-6:
+        raise TrajectoryError(f"{path}: field 'waypoints': the last time {knots[-1]:g} s is not a multiple of the "
+                              f"control period {ts:g} s (the table must end exactly at the last waypoint, at rest)")
+    if knots[-1] <= setup.scenario.settle:
+        raise TrajectoryError(f"{path}: field 'waypoints': the trajectory ends at {knots[-1]:g} s, not after "
+                              f"scenario.settle = {setup.scenario.settle:g} s, when errors start to count")
     if kind == "cartesian" and arm.n < 3:
         raise TrajectoryError(f"{path}: kind = \"cartesian\" positions a point with three or more joints; "
                               f"{arm.name} has {arm.n}: use kind = \"joint\"")
