@@ -157,3 +157,13 @@ def test_every_error_of_a_file_is_reported_at_once(tmp_path):
     assert message.startswith("3 errors:"), message
     for field in ("'link[0].mass'", "'link[2].radius'", "'slices'"):
         assert field in message, f"{field} missing from: {message}"
+
+
+def test_cli_warnings_are_one_line_each(tmp_path):
+    path = tmp_path / "copy.toml"
+    path.write_text(DEFAULT_TOML())
+    proc = subprocess.run([sys.executable, "-m", "codegen", "generate", str(path), "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 2 and all(l.startswith("warning: ") and "triangle inequality" in l for l in lines), lines

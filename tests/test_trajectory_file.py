@@ -8,19 +8,14 @@ import numpy as np
 import pytest
 
 import codegen
+from codegen.description.reader import setup_from_dict
 from codegen.simulation.trajectory import TrajectoryError, load_trajectory, quintic_through
 
 from arms import prismatic_dict, to_toml
-from tools import require_tools
+from tools import REPO, require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
-JOINT_WAYPOINTS = """kind = "joint"
-waypoints = [[0.0, 0.0, 0.0, 0.0, 0.0],
-             [0.6, 0.4, -0.3, 0.05, 0.3],
-             [1.2, -0.2, 0.2, 0.10, -0.2],
-             [1.8, 0.0, 0.0, 0.02, 0.0]]
-"""
 
 
 def _cli(*args, cwd):
@@ -37,11 +32,14 @@ def test_quintic_interpolation_passes_the_waypoints_at_rest_at_both_ends():
     assert np.abs(np.gradient(y[:, 0], t) - yd[:, 0]).max() < 1e-6, "velocity is the derivative of position"
 
 
+EXAMPLES = REPO / "examples"
+
+
 def test_main_job_on_a_four_joint_prismatic_arm_in_water(tmp_path):
+    """The shipped example files: examples/arms/cartesian4.toml, examples/trajectories/cartesian4_move.toml."""
     require_tools("cmake", "gcc")
-    arm, traj = tmp_path / "cartesian4.toml", tmp_path / "move.toml"
-    arm.write_text(to_toml(prismatic_dict()))
-    traj.write_text(JOINT_WAYPOINTS)
+    arm, traj = EXAMPLES / "arms" / "cartesian4.toml", EXAMPLES / "trajectories" / "cartesian4_move.toml"
+    assert codegen.load_setup(arm).arm.links == setup_from_dict(prismatic_dict()).arm.links
     proc = _cli("run", str(arm), "--trajectory", str(traj), "--out", str(tmp_path / "out"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
@@ -56,12 +54,9 @@ def test_main_job_on_a_four_joint_prismatic_arm_in_water(tmp_path):
     assert (tmp_path / "out" / "figure1.png").stat().st_size > 10_000
 
 
-def test_cartesian_waypoints_are_followed_through_inverse_kinematics(tmp_path):
+def test_cartesian_waypoints_are_followed_through_inverse_kinematics():
     setup = codegen.default_setup()
-    path = tmp_path / "line.toml"
-    path.write_text('kind = "cartesian"\nwaypoints = [[0.0, -0.3, 0.5, 0.70], [0.8, -0.1, 0.55, 0.72], '
-                    '[1.5, 0.1, 0.5, 0.68]]\n')
-    ref = load_trajectory(path, setup)
+    ref = load_trajectory(EXAMPLES / "trajectories" / "puma3_line.toml", setup)
     fk = codegen.gripper_position(setup.arm)
     for k in range(0, len(ref.t), 1000):
         assert np.abs(np.array(fk(ref.q[k])).ravel() - ref.p[k]).max() < 1e-9
@@ -74,7 +69,8 @@ def test_cartesian_waypoints_are_followed_through_inverse_kinematics(tmp_path):
     ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [0.0, 1, 1, 1]]\n', "times must start at 0 and increase"),
     ('kind = "joint"\nwaypoints = [[0.5, 0, 0, 0], [1.0, 1, 1, 1]]\n', "times must start at 0 and increase"),
     ('kind = "spline"\nwaypoints = []\n', "'kind': expected one of 'joint', 'cartesian'"),
-    ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [1.0, 1, "x", 1]]\n', "finite numbers"),
+    ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [1.0, 1, "x", 1]]\n', "row 2: 'x' is not a finite number"),
+    ('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [1.0, 1, 1]]\n', "row 2: expected 4 numbers"),
     ('kind = "joint"\nwaypoint = [[0.0, 0, 0, 0], [1.0, 1, 1, 1]]\n', "unknown field 'waypoint'"),
 ])
 def test_bad_trajectory_files_are_refused_clearly(text, fragment, tmp_path):

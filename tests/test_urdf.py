@@ -251,3 +251,11 @@ def test_a_zero_joint_axis_and_a_folder_as_sidecar_are_refused(tmp_path):
         load_setup(small(tmp_path, axis="0"))
     with pytest.raises(codegen.ArmFileError, match="cannot read the hydrodynamics file"):
         load_setup(small(tmp_path), tmp_path)
+
+
+def test_the_shipped_panda_sidecar_example(tmp_path):
+    from tools import REPO
+    setup = load_setup(robot(PANDA), REPO / "examples" / "urdf" / "panda.hydro.toml")
+    assert setup.arm.name == "panda" and setup.arm.n == 7 and setup.arm.has_fluid
+    assert setup.arm.links[3].radius == 0.06 and "panda_link4" not in setup.derived
+    assert setup.arm.links[3].fluid.cd_transverse == 1.0

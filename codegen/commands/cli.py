@@ -28,9 +28,12 @@ EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
 def load(path: str | None, hydro: str | None = None):
     """The arm file's (or URDF's) Setup; the built-in arm's known triangle-inequality warnings are
     silenced. Cylinders derived from a URDF's collision geometry are printed."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore" if path is None else "default")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         setup = load_setup(Path(path) if path else DEFAULT_ARM, hydro)
+    if path is not None:                 # the built-in arm's published inertias are known to warn
+        for w in caught:
+            print(f"warning: {w.message}", file=sys.stderr)
     for link, c in setup.derived.items():
         print(f"derived cylinder of {link}: r = {c['radius']:.4f} m, l = {c['length']:.4f} m, origin "
               f"{tuple(round(x, 4) for x in c['origin'])}, axis {tuple(round(x, 4) for x in c['axis'])} ({c['how']})")
@@ -125,6 +128,7 @@ def _cmd_publish(args) -> int:
 
 
 def parser(prog: str | None = None) -> argparse.ArgumentParser:
+    from ..simulation.faults import FAULT_CASES
     p = argparse.ArgumentParser(prog=prog, description=DESCRIPTION, epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__} (uwcodegen)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -154,7 +158,7 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     f = command("faults", "the closed loop under sensor, payload, friction, saturation and delay faults",
                 "results", "output folder (default: results)")
     f.add_argument("--results", dest="out", help=argparse.SUPPRESS)
-    f.add_argument("--only", help="run one fault case by name")
+    f.add_argument("--only", help="run one fault case by name: " + ", ".join(c.name for c in FAULT_CASES))
     f.add_argument("--trajectory", help=trajectory_help)
     f.set_defaults(func=_cmd_faults)
     b = command("bench", "per-call times, op counts, peers, closed-loop speed, scaling", "results",
@@ -167,7 +171,7 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     e.add_argument("--no-analysis", action="store_true", help="skip cppcheck/MISRA and gcc -fanalyzer")
     e.add_argument("--trajectory", help=trajectory_help)
     e.set_defaults(func=_cmd_report)
-    u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 5 min)",
+    u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 7 min)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
     u.set_defaults(func=_cmd_publish)
     return p

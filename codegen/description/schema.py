@@ -59,6 +59,8 @@ class Table:
             raise ArmFileError(head + "\n".join(dict.fromkeys(self.errors)))
 
     def has(self, key: str) -> bool:
+        """Whether an optional key is given (it counts as a known key from now on)."""
+        self.used.add(key)
         return key in self.data
 
     def raw(self, key: str, default=REQUIRED):

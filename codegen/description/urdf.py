@@ -18,6 +18,7 @@ geometry (``geometry``), recorded in ``Setup``'s derived table so that it can be
 from __future__ import annotations
 
 import hashlib
+import logging
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -90,13 +91,17 @@ def _parse(path: Path):
         import yourdfpy
     except ImportError:
         raise ArmFileError(f"{path}: reading URDF needs the yourdfpy package: pip install yourdfpy") from None
+    if not path.is_file():
+        raise ArmFileError(f"{path}: no such URDF file: check the path")
+    log = logging.getLogger("yourdfpy")
+    level, log.level = log.level, logging.CRITICAL       # its parser retries print noise; errors are ours
     try:
         return yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   load_collision_meshes=False, filename_handler=_resolver(path))
-    except FileNotFoundError:
-        raise ArmFileError(f"{path}: no such URDF file: check the path") from None
     except Exception as exc:                          # yourdfpy raises lxml and its own errors
         raise ArmFileError(f"{path}: not a valid URDF: {exc}") from None
+    finally:
+        log.setLevel(level)
 
 
 def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:

@@ -21,7 +21,7 @@ from ..version import __version__
 from ..description.model import Arm, joint_units
 from ..description.settings import Setup
 from ..model.drives import MODES
-from ..paths import TEMPLATES
+from ..paths import DEFAULT_ARM, TEMPLATES
 from ..tools import MATH_C_FLAGS, STRICT_C_FLAGS
 from .c_emitter import c_function, c_literal
 from .ir import kernel
@@ -89,6 +89,14 @@ def environment(autoescape: bool = False) -> jinja2.Environment:
                               keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=autoescape)
 
 
+def regenerate_command(setup: Setup, target: str, precision: str) -> str:
+    """The command that writes these files again (the built-in arm needs no file argument)."""
+    source = Path(setup.arm.source)
+    words = ["python -m codegen generate"] + ([] if source.resolve() == DEFAULT_ARM.resolve() else [source.name])
+    words += (["--target", target] if target != "c" else []) + (["--precision", precision] if precision != "double" else [])
+    return " ".join(words)
+
+
 def _header_context(setup: Setup) -> dict:
     arm = setup.arm
     return dict(name=arm.name, version=__version__, casadi_version=ca.__version__, arm_file=Path(arm.source).name,
@@ -118,7 +126,7 @@ def render_st(setup: Setup, exports: list[Export], precision: str = "double") ->
                       if p["name"] != p["c_name"]})
     helpers = [tanh_function(name, real)] if any(b["uses_tanh"] for b in blocks) else []
     context = dict(_header_context(setup), real=real, blocks=blocks, controller=controller, helpers=helpers,
-                   renamed=renamed, precision_option="" if precision == "double" else f" --precision {precision}")
+                   renamed=renamed, regenerate=regenerate_command(setup, "st", precision))
     return {f"{name}.st": environment().get_template("model.in.st").render(context),
             f"{name}.xml": environment(autoescape=True).get_template("model.in.xml").render(context)}
 
@@ -141,6 +149,9 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
                    modes=[dict(name=k.upper(), initialiser=", ".join(c_literal(v, real) for v in m))
                           for k, m in MODES.items()],
                    strict_flags=" ".join(STRICT_C_FLAGS[1:]), math_flags=" ".join(MATH_C_FLAGS),
+                   warning_flags=" ".join(f for f in STRICT_C_FLAGS[1:] if f != "-Werror"),
+                   regenerate=regenerate_command(setup, "c", precision),
+                   gear_ratios=", ".join(c_literal(link.drive.i_p, real) for link in arm.links),
                    functions=[_function_view(e, real) for e in exports])
     return {
         f"{arm.name}.h": env.get_template("model.in.h").render(context),

@@ -240,11 +240,17 @@ def load_trajectory(path, setup: Setup) -> Reference:
     arm, ts = setup.arm, setup.controller.control_period
     width = 1 + (arm.n if kind == "joint" else 3)
     what = f"[t, q_0, ..., q_{arm.n - 1}]" if kind == "joint" else "[t, x, y, z]"
-    if not (isinstance(rows, list) and len(rows) >= 2 and all(
-            isinstance(r, list) and len(r) == width and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                          and math.isfinite(x) for x in r) for r in rows)):
-        raise TrajectoryError(f"{path}: field 'waypoints': expected two or more lists {what} of {width} finite "
-                              f"numbers for the {arm.n}-joint arm {arm.name}")
+    expected = f"two or more lists {what} of {width} finite numbers for the {arm.n}-joint arm {arm.name}"
+    if not (isinstance(rows, list) and len(rows) >= 2):
+        raise TrajectoryError(f"{path}: field 'waypoints': expected {expected}")
+    for k, row in enumerate(rows):
+        if not (isinstance(row, list) and len(row) == width):
+            raise TrajectoryError(f"{path}: field 'waypoints', row {k + 1}: expected {width} numbers {what}, "
+                                  f"got {row!r}")
+        bad = [x for x in row if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)]
+        if bad:
+            raise TrajectoryError(f"{path}: field 'waypoints', row {k + 1}: {bad[0]!r} is not a finite number "
+                                  f"(expected {expected})")
     table = np.array(rows, dtype=float)
     knots = table[:, 0]
     if knots[0] != 0.0 or not np.all(np.diff(knots) > 0):

@@ -7,7 +7,9 @@ target_include_directories(puma3 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(puma3 PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
                                             POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(puma3 PRIVATE -Wall -Wextra -Wpedantic -Werror -fno-math-errno)
+  # the warning set it is tested with (tests build it with -Werror; a newer compiler's new warning
+  # must not break your build)
+  target_compile_options(puma3 PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno)
 endif()
 find_library(MATH_LIBRARY m)
 if(MATH_LIBRARY)
