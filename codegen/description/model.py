@@ -97,7 +97,7 @@ class Arm:
     fluid: Fluid | None       # None: no fluid at all (rigid-body dynamics)
     source: str               # file it came from
     sha256: str = ""          # of the arm file's bytes (of the canonical JSON for a dict)
-    drag_method: str = "slices"   # transverse drag integral: "slices" (the paper's) or "closed_form" (exact in double)
+    drag_method: str = "closed_form"   # transverse drag integral: "closed_form" (exact to ~1e-8, ~1e-6 in float) or the paper's "slices"
 
     @property
     def n(self) -> int:

@@ -61,7 +61,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     convention = top.string("convention", choices=("modified", "standard"))
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
     slices = top.integer("slices", 10, lo=1)
-    drag_method = top.string("drag_method", "slices", choices=DRAG_METHODS)
+    drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
     rows = top.tables("link")

@@ -197,7 +197,7 @@ def load_urdf(path, hydro=None) -> Setup:
         raise top.fail("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name)
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
     slices = top.integer("slices", 10, lo=1)
-    drag_method = top.string("drag_method", "slices", choices=DRAG_METHODS)
+    drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
     read_drive(Table(dict(drive_tab), "drive", source, top.errors))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+from numpy.polynomial.legendre import leggauss
 
 from ..description.model import Fluid, Link
 
@@ -89,8 +90,59 @@ def slice_moments(uu, ub, bb, length: float, slices: int, v_switch: float, c_lin
 
 
 def closed_form_moments(uu, ub, bb, uw, length: float, v_switch: float, c_lin: float, c_quad: float):
-    """``A_k = integral_0^l c(|u + s b|) s^k ds``, k = 0, 1, 2, exactly (docs/model.md, "Drag in
-    closed form"); ``uw = u . w``, ``c_lin`` (N s/m^2) and ``c_quad`` (N s^2/m^3) per unit length.
+    """``A_k = integral_0^l c(|u + s b|) s^k ds``, k = 0, 1, 2 (docs/model.md, "Drag in closed
+    form"); ``uw = u . w``, ``c_lin`` (N s/m^2) and ``c_quad`` (N s^2/m^3) per unit length.
+
+    Two formulas, each where it is well conditioned, chosen by ``rho = l |b| / |u|`` (how much the
+    transverse velocity turns and changes along the link): ``antiderivative_moments`` (exact, but
+    it differences antiderivatives of size |u| to get results of size l|b|, losing digits like
+    eps / rho^2) above ``NEAR_RATIO``, and ``split_gauss_moments`` (Gauss-Legendre on the smooth
+    pieces, error of order (rho / 4)^6) below it. At ``NEAR_RATIO`` = 0.2 both stay within ~1e-6
+    in single precision and ~1e-8 in double."""
+    sa, sb = switch_interval(uu, ub, bb, length, v_switch)
+    far = antiderivative_moments(uu, ub, bb, uw, length, v_switch, c_quad)
+    near = split_gauss_moments(uu, ub, bb, sa, sb, length, c_quad)
+    small = length ** 2 * bb <= NEAR_RATIO ** 2 * uu
+    # the linear law on [s_a, s_b]: c_lin (s_b^(k+1) - s_a^(k+1)) / (k + 1), exact
+    return tuple((c_lin / (k + 1)) * (sb ** (k + 1) - sa ** (k + 1)) + ca.if_else(small, near[k], far[k])
+                 for k in range(3))
+
+
+def switch_interval(uu, ub, bb, length: float, v_switch: float):
+    """``[s_a, s_b]``, the part of [0, l] where ``|u + s b| <= v_sw`` (the linear law): between the
+    roots of ``bb s^2 + 2 ub s + (uu - v_sw^2)``, computed without cancellation (one root as
+    ``q / bb``, the other as ``c / q``), so that it stays accurate as ``|b| -> 0``."""
+    c = uu - v_switch ** 2
+    disc = ub * ub - bb * c
+    # q = -(ub + sign(ub) sqrt(disc)), never 0 (TINY_ROOT), so the roots q / bb and c / q are
+    # finite; with b = 0 and c <= 0 they are <= 0 and +huge: the whole link is linear, as it is.
+    sign = 2 * (ub >= 0) - 1
+    q = -ub - sign * (ca.sqrt(ca.fmax(disc, 0)) + TINY_ROOT)
+    r1, r2 = q / ca.fmax(bb, TINY_RATE ** 2), c / q
+    lo = ca.fmin(r1, r2)
+    # no real roots (disc < 0, so c > 0): the speed stays above the switch, the interval is empty
+    hi = ca.if_else(disc >= 0, ca.fmax(r1, r2), lo)
+    return ca.fmin(ca.fmax(lo, 0), length), ca.fmin(ca.fmax(hi, 0), length)
+
+
+def split_gauss_moments(uu, ub, bb, sa, sb, length: float, c_quad: float):
+    """The quadratic law's share of ``A_k`` by ``GAUSS_POINTS``-point Gauss-Legendre on each of the
+    pieces [0, s_a] and [s_b, l] beside the linear interval. On a piece ``|u + s b|`` is smooth
+    (no switch inside; with rho < 1 the speed stays above (1 - rho) |u| > 0), its nearest complex
+    singularity at least |u| (1 - rho) / |b| from the piece, so the rule converges like rho^(2n)."""
+    nodes, weights = leggauss(GAUSS_POINTS)
+    a = [0, 0, 0]
+    for lo, hi in ((0, sa), (sb, length)):
+        half = 0.5 * (hi - lo)
+        for x, w in zip(nodes, weights):
+            s = lo + half * (1 + float(x))
+            c = (c_quad * float(w)) * half * ca.sqrt(ca.fmax(uu + s * (2 * ub + s * bb), 0))
+            a = [a[0] + c, a[1] + c * s, a[2] + c * s * s]
+    return tuple(a)
+
+
+def antiderivative_moments(uu, ub, bb, uw, length: float, v_switch: float, c_quad: float):
+    """The quadratic law's share of ``A_k`` from antiderivatives, exact in exact arithmetic.
 
     Along the link the transverse velocity runs on a straight line in the plane normal to e_L:
     with ``x = x0 + s |b|`` its component along b and ``p = u.w / |b|`` the constant one across it,
@@ -98,10 +150,9 @@ def closed_form_moments(uu, ub, bb, uw, length: float, v_switch: float, c_lin: f
     (one interval, cut to the link), the quadratic law on the pieces [x0, xa] (x <= 0) and
     [xb, x1] (x >= 0) beside it, each on one side of x = 0, so with ``y = |x|`` the
     antiderivatives ``int R = (x R + p^2 log(y + R)) / 2``, ``int x R = R^3 / 3``,
-    ``int x^2 R = (x R^3 - p^2 int R) / 4`` have no cancellation in their logarithm: 5 square roots
-    and 1 logarithm per link, exact. The moments about s = 0 still lose digits like eps (|u| / l|b|)^2:
-    below ``l|b| <= FALLBACK |u|`` the speed is constant along the link to that ratio and c(s) to
-    first order about the midpoint is used instead (error of order (l|b| / |u|)^2)."""
+    ``int x^2 R = (x R^3 - p^2 int R) / 4`` have no cancellation in their logarithm: 4 square roots
+    and 1 logarithm. The moments about s = 0 still lose digits like eps (|u| / l|b|)^2 when the
+    link is short against |u| / |b|: ``closed_form_moments`` uses it only above ``NEAR_RATIO``."""
     wb = ca.sqrt(bb)
     inv = 1 / ca.fmax(wb, TINY_RATE)
     x0 = ub * inv
@@ -110,8 +161,9 @@ def closed_form_moments(uu, ub, bb, uw, length: float, v_switch: float, c_lin: f
     xs = ca.sqrt(ca.fmax(v_switch ** 2 - p2, 0))
     xa, xb = ca.fmin(ca.fmax(-xs, x0), x1), ca.fmin(ca.fmax(xs, x0), x1)
     # |v_p| at both ends from u and b directly (off the sqrt-divide chain of x0); at a cut point
-    # +-xs it is sqrt(xs^2 + p^2) = max(v_sw, |p|), or an end's where the cut is clipped to it.
-    # TINY_SPEED_SQ keeps R > 0 at p = 0, so log's argument stays finite.
+    # +-xs it is sqrt(xs^2 + p^2) = max(v_sw, |p|), or an end's where the cut is clipped to it (two
+    # selects: measured 4 % faster than two more square roots). TINY_SPEED_SQ keeps R > 0 at p = 0,
+    # so log's argument stays finite.
     r0 = ca.sqrt(uu + TINY_SPEED_SQ)
     r1 = ca.sqrt(ca.fmax(uu + 2 * length * ub + length ** 2 * bb, 0) + TINY_SPEED_SQ)
     r_cut = ca.fmax(v_switch, ca.fabs(uw * inv))
@@ -124,28 +176,22 @@ def closed_form_moments(uu, ub, bb, uw, length: float, v_switch: float, c_lin: f
     k1 = (r1 ** 3 - rb ** 3 + ra ** 3 - r0 ** 3) * (1 / 3)
     k2 = (x1 * r1 ** 3 - xb * rb ** 3 + xa * ra ** 3 - x0 * r0 ** 3 - p2 * k0) * 0.25
     j = (k0, k1 - x0 * k0, k2 - 2 * x0 * k1 + x0 * x0 * k0)   # moments about x0 (s = 0)
-    sa, sb = (xa - x0) * inv, (xb - x0) * inv
-    closed, scale = [], inv
+    out, scale = [], inv
     for k in range(3):
-        closed.append(c_quad * j[k] * scale + (c_lin / (k + 1)) * (sb ** (k + 1) - sa ** (k + 1)))
+        out.append(c_quad * j[k] * scale)
         scale = scale * inv
-    # nearly constant speed along the link: c(s) to first order about the midpoint m
-    speed_mid = ca.sqrt(ca.fmax(uu + length * ub + 0.25 * length ** 2 * bb, 0))
-    quadratic = speed_mid > v_switch
-    c_mid = ca.if_else(quadratic, c_quad * speed_mid, c_lin)
-    slope = ca.if_else(quadratic, c_quad * (ub + 0.5 * length * bb) / ca.fmax(speed_mid, TINY_SPEED), 0)
-    near = (c_mid * length, c_mid * (length ** 2 / 2) + slope * (length ** 3 / 12),
-            c_mid * (length ** 3 / 3) + slope * (length ** 4 / 12))
-    small = length ** 2 * bb <= FALLBACK ** 2 * uu
-    return tuple(ca.if_else(small, near[k], closed[k]) for k in range(3))
+    return tuple(out)
 
 
-# Below |b| l = FALLBACK |u| the closed form's rounding (~eps / FALLBACK) is replaced by the midpoint
-# value (error ~FALLBACK^2); TINY_RATE (1/s) and TINY_SPEED_SQ (m^2/s^2) only keep 0/0 out.
-FALLBACK = 1e-4
-TINY_RATE = 1e-30
-TINY_SPEED = 1e-10
-TINY_SPEED_SQ = TINY_SPEED ** 2
+# Below l|b| = NEAR_RATIO |u| the antiderivatives' rounding (~eps / NEAR_RATIO^2: 1.5e-6 in single
+# precision) gives way to Gauss-Legendre with GAUSS_POINTS per piece (~(NEAR_RATIO / 4)^6 ... 1e-8);
+# TINY_RATE (1/s), TINY_SPEED_SQ (m^2/s^2) and TINY_ROOT (m/s^2) keep 0/0 out, and every intermediate finite in
+# single precision (1 / TINY_RATE^3 < 3.4e38).
+NEAR_RATIO = 0.2
+GAUSS_POINTS = 3
+TINY_RATE = 1e-12
+TINY_SPEED_SQ = 1e-20
+TINY_ROOT = 1e-20
 
 
 def drag_wrench(fluid: Fluid, link: Link, method: str, slices: int, v, w):

@@ -5,8 +5,9 @@ The reference splits [0, l] where the transverse speed is smallest and where it 
 Reynolds switch, and integrates each piece with a 40-point Gauss-Legendre rule on 200 panels: an
 independent computation (no antiderivative), converged to ~1e-14 on these cases.
 Cases (``CASES``): generic states; the transverse velocity passing through zero inside the link;
-tiny rotation (l|b|/|u| down to 1e-12); huge rotation (|u| << l|b|); speeds near the switch;
-tiny rotation at the switch speed.
+tiny rotation (l|b|/|u| down to 1e-12); moderate rotation (l|b|/|u| from 1e-5 to 3, where the
+two formulas of the closed form meet); huge rotation (|u| << l|b|); speeds near the switch; tiny
+rotation at the switch speed.
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from ..description.load import default_arm
 from ..export.opcount import op_counts
 from ..model import fluid as fl
 
-CASES = ("generic", "zero_crossing", "tiny_rotation", "huge_rotation", "near_switch", "tiny_rotation_at_switch")
+CASES = ("generic", "zero_crossing", "tiny_rotation", "moderate_rotation", "huge_rotation", "near_switch",
+         "tiny_rotation_at_switch")
 _NODES, _WEIGHTS = leggauss(40)
 
 
@@ -62,6 +64,10 @@ def random_state(rng, case: str, length: float, v_switch: float, axis=np.array([
         v = -rng.uniform(0, length) * b + rng.normal(size=3) * 1e-4 * np.linalg.norm(b)
     elif case == "tiny_rotation":
         w = w * 10 ** rng.uniform(-12, -2)
+    elif case == "moderate_rotation":
+        w_t = u_of(rng.normal(size=3), axis)
+        rho = 10 ** rng.uniform(-5, 0.5)
+        w = w_t / np.linalg.norm(w_t) * rho * np.linalg.norm(u_of(v, axis)) / length + (w @ axis) * axis
     elif case == "huge_rotation":
         v = v * 1e-4
     elif case == "near_switch":
@@ -70,8 +76,13 @@ def random_state(rng, case: str, length: float, v_switch: float, axis=np.array([
     elif case == "tiny_rotation_at_switch":
         v = v / np.linalg.norm(v) * v_switch * rng.uniform(0.9, 1.1)
         w = w * 10 ** rng.uniform(-12, -2)
-    u = v - (v @ axis) * axis
+    u = u_of(v, axis)
     return u, np.cross(w, axis), w
+
+
+def u_of(v, axis):
+    """The transverse part of v."""
+    return v - (v @ axis) * axis
 
 
 def wrench_error(a, ref, u, b, axis=np.array([0.0, 0.0, 1.0])) -> float:

@@ -195,6 +195,19 @@ int puma3_plant_step_batch_eval(
   casadi_real r174[4];
   casadi_real r175[4];
   casadi_real r176[4];
+  casadi_real r177[4];
+  casadi_real r178[4];
+  casadi_real r179[4];
+  casadi_real r180[4];
+  casadi_real r181[4];
+  casadi_real r182[4];
+  casadi_real r183[4];
+  casadi_real r184[4];
+  casadi_real r185[4];
+  casadi_real r186[4];
+  casadi_real r187[4];
+  casadi_real r188[4];
+  casadi_real r189[4];
   (void)w;
   for (int l = 0; l < 4; ++l) { r0[l] = x[0 + l]; }
   for (int l = 0; l < 4; ++l) { r1[l] = dt[0 + l]; }
@@ -203,2736 +216,2950 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r4[l] = r2[l] * r3[l]; }
   for (int l = 0; l < 4; ++l) { r5[l] = 0.6666666666666666; }
   for (int l = 0; l < 4; ++l) { r6[l] = 0.5; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r6[l] * r1[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = 1.3619426536110257; }
-  for (int l = 0; l < 4; ++l) { r8[l] = 0.10951999999999999; }
-  for (int l = 0; l < 4; ++l) { r9[l] = 0.1450848; }
-  for (int l = 0; l < 4; ++l) { r10[l] = x[8 + l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = sin(r10[l]); }
-  for (int l = 0; l < 4; ++l) { r12[l] = r9[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r8[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = 0.06310566340275643; }
-  for (int l = 0; l < 4; ++l) { r14[l] = 0.8768735072175512; }
-  for (int l = 0; l < 4; ++l) { r15[l] = 0.4318; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r15[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = -0.2159; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = r14[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = r13[l] - r18[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r18[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = 2.07264; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r18[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r20[l] = -0.336; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] + r20[l]; }
-  for (int l = 0; l < 4; ++l) { r21[l] = 4.0614798852132985; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r21[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] + r16[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r11[l] * r19[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = cos(r10[l]); }
-  for (int l = 0; l < 4; ++l) { r23[l] = r18[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r22[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] + r24[l]; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r15[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r12[l] + r24[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = 0.983572621199877; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r24[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = 1.0; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r24[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r7[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = 0.36194265361102573; }
-  for (int l = 0; l < 4; ++l) { r29[l] = -0.5237187804165386; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r29[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r28[l] + r30[l]; }
+  for (int l = 0; l < 4; ++l) { r7[l] = r6[l] * r1[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = 1.3619426536110257; }
+  for (int l = 0; l < 4; ++l) { r9[l] = 0.10951999999999999; }
+  for (int l = 0; l < 4; ++l) { r10[l] = 0.1450848; }
+  for (int l = 0; l < 4; ++l) { r11[l] = x[8 + l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = sin(r11[l]); }
+  for (int l = 0; l < 4; ++l) { r13[l] = r10[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r9[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r14[l] = 0.06310566340275643; }
+  for (int l = 0; l < 4; ++l) { r15[l] = 0.8768735072175512; }
+  for (int l = 0; l < 4; ++l) { r16[l] = 0.4318; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r16[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = -0.2159; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r15[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r14[l] - r19[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r19[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = 2.07264; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r19[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r21[l] = -0.336; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r20[l] + r21[l]; }
+  for (int l = 0; l < 4; ++l) { r22[l] = 4.0614798852132985; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r22[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r20[l] + r17[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r12[l] * r20[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = cos(r11[l]); }
+  for (int l = 0; l < 4; ++l) { r24[l] = r19[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r23[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r16[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r13[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = 0.983572621199877; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] + r26[l]; }
+  for (int l = 0; l < 4; ++l) { r27[l] = 1.0; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r8[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = 0.36194265361102573; }
+  for (int l = 0; l < 4; ++l) { r30[l] = -0.5237187804165386; }
   for (int l = 0; l < 4; ++l) { r31[l] = r30[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] - r31[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = x[4 + l]; }
-  for (int l = 0; l < 4; ++l) { r32[l] = sin(r31[l]); }
-  for (int l = 0; l < 4; ++l) { r33[l] = 0.090474288; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r22[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = cos(r31[l]); }
-  for (int l = 0; l < 4; ++l) { r36[l] = r11[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r33[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r37[l] = 0.06767999999999999; }
-  for (int l = 0; l < 4; ++l) { r38[l] = 0.15005; }
-  for (int l = 0; l < 4; ++l) { r39[l] = r38[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r22[l] * r39[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r38[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r11[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r37[l] * r40[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r9[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r43[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = 0.2159; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r42[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = 0.0203; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r22[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r11[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r44[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r15[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r14[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r47[l] = r13[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r47[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r22[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r47[l] = 0.013454288; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r47[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r22[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r39[l] = r11[l] * r39[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] - r39[l]; }
-  for (int l = 0; l < 4; ++l) { r39[l] = r37[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r39[l]; }
-  for (int l = 0; l < 4; ++l) { r39[l] = 0.08244804166982996; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r39[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] - r49[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r11[l] * r48[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r49[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = 4.8; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r49[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r37[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r21[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r11[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r49[l] * r40[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r37[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r22[l] * r40[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r38[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = 1.0311851499999998; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r52[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = -0.0070992; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r54[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r53[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r32[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r11[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r22[l] * r48[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r48[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r22[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r11[l] * r40[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r40[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r38[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = 0.336; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r40[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r18[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] - r48[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r21[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] + r43[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r15[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r34[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r54[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = 1.50501635; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r34[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r43[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = 0.09087215529996927; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r43[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = 0.2726164658999078; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r53[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r48[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r50[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r35[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = 0.35; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r46[l] * r27[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = -0.269178; }
-  for (int l = 0; l < 4; ++l) { r55[l] = 0.029224223999999997; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r55[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r22[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r58[l] = -0.0047376; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r55[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r58[l] + r59[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r11[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r60[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r38[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r16[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r48[l] - r57[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r32[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r22[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r11[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] - r56[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r22[l] * r19[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r11[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] - r23[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r38[l] * r19[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r19[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = -0.023751; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r19[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r35[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r59[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r58[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r40[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r14[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r41[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r15[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r45[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r48[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r19[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] + r59[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r29[l] + r31[l]; }
+  for (int l = 0; l < 4; ++l) { r32[l] = r31[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] - r32[l]; }
+  for (int l = 0; l < 4; ++l) { r32[l] = x[4 + l]; }
+  for (int l = 0; l < 4; ++l) { r33[l] = sin(r32[l]); }
+  for (int l = 0; l < 4; ++l) { r34[l] = 0.090474288; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r23[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = cos(r32[l]); }
+  for (int l = 0; l < 4; ++l) { r37[l] = r12[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] + r37[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r34[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r38[l] = 0.06767999999999999; }
+  for (int l = 0; l < 4; ++l) { r39[l] = 0.15005; }
+  for (int l = 0; l < 4; ++l) { r40[l] = r39[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r23[l] * r40[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r39[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = r12[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] + r43[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = r38[l] * r41[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r10[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] - r44[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r43[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = 0.2159; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r43[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r45[l] = 0.0203; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r23[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r12[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r45[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] - r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r16[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] - r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r15[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r48[l] = r14[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] + r48[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r23[l] * r37[l]; }
+  for (int l = 0; l < 4; ++l) { r48[l] = 0.013454288; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r48[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r23[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r40[l] = r12[l] * r40[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r40[l]; }
+  for (int l = 0; l < 4; ++l) { r40[l] = r38[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r40[l]; }
+  for (int l = 0; l < 4; ++l) { r40[l] = 0.08244804166982996; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r40[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] - r50[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r12[l] * r49[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] - r50[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = 4.8; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r50[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r38[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r22[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r12[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r50[l] * r41[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r38[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] + r53[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r23[l] * r41[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r53[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r39[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] - r53[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = 1.0311851499999998; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r53[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = -0.0070992; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r55[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] + r54[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r33[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r12[l] * r37[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r23[l] * r49[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r49[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r23[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r12[l] * r41[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r41[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r7[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r30[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r57[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r58[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = -0.18199166975799355; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r23[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r56[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r35[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r58[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r23[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r16[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r32[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] - r56[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r51[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r24[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] - r16[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r59[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r16[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = 100.0; }
-  for (int l = 0; l < 4; ++l) { r60[l] = 0.02; }
-  for (int l = 0; l < 4; ++l) { r61[l] = x[24 + l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r60[l] * r61[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = 0.005; }
-  for (int l = 0; l < 4; ++l) { r64[l] = friction_scale[0 + l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r16[l] * r3[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r63[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] - r66[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = 0.06; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = tanh(r65[l]); }
-  for (int l = 0; l < 4; ++l) { r65[l] = r66[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] - r65[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r16[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r35[l] * r3[l]; }
-  for (int l = 0; l < 4; ++l) { r64[l] = x[16 + l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r65[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r22[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = r32[l] * r3[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r69[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r11[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r22[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r11[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r72[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = x[20 + l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r71[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r73[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r33[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r58[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r64[l] + r72[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r8[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r71[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r47[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r58[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r78[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r75[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r15[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r38[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r69[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r38[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r65[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r80[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r15[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r40[l] * r78[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r64[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r15[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r69[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r38[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r22[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r38[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r65[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r64[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r39[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = 0.336; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r41[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r19[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] - r49[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r22[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] + r44[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r16[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r35[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r55[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = 1.50501635; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r35[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r44[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = 0.09087215529996927; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r44[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = 0.2726164658999078; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r54[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r49[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r36[l] * r37[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] + r37[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = 0.35; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] + r37[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r47[l] * r28[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = -0.269178; }
+  for (int l = 0; l < 4; ++l) { r56[l] = 0.029224223999999997; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r56[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r23[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r59[l] = -0.0047376; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r56[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r59[l] + r60[l]; }
+  for (int l = 0; l < 4; ++l) { r61[l] = r12[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r58[l] + r61[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r39[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r58[l] + r17[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r49[l] - r58[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r33[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r23[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r12[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r57[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r23[l] * r20[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r12[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r20[l] - r24[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r39[l] * r20[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r20[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = -0.023751; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r20[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r36[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r58[l] + r60[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r59[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r41[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r15[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r42[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r16[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r46[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r49[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r20[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r60[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r8[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r31[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r58[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r59[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = -0.18199166975799355; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r24[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r57[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r36[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r59[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r24[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r17[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r33[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r57[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r52[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r25[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] - r17[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r60[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r17[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = 100.0; }
+  for (int l = 0; l < 4; ++l) { r61[l] = 0.02; }
+  for (int l = 0; l < 4; ++l) { r62[l] = x[24 + l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r61[l] * r62[l]; }
+  for (int l = 0; l < 4; ++l) { r64[l] = 0.005; }
+  for (int l = 0; l < 4; ++l) { r65[l] = friction_scale[0 + l]; }
+  for (int l = 0; l < 4; ++l) { r64[l] = r64[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r17[l] * r3[l]; }
+  for (int l = 0; l < 4; ++l) { r67[l] = r64[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r67[l]; }
+  for (int l = 0; l < 4; ++l) { r67[l] = 0.06; }
+  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = tanh(r66[l]); }
+  for (int l = 0; l < 4; ++l) { r66[l] = r67[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r66[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r17[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r36[l] * r3[l]; }
+  for (int l = 0; l < 4; ++l) { r65[l] = x[16 + l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r66[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r23[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r33[l] * r3[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r70[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r12[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] - r72[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r23[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r73[l] = r12[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] - r73[l]; }
+  for (int l = 0; l < 4; ++l) { r73[l] = x[20 + l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r72[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r74[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r34[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r59[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r65[l] + r73[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r9[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r72[l] * r75[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r48[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r59[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r79[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r76[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r16[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r39[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r70[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r39[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r66[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] - r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r16[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r41[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r65[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r16[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r70[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r84[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r39[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r84[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r23[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r39[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r66[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r65[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] + r87[l]; }
   for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r86[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r85[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r11[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r85[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = -9.81; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r85[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r22[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r85[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r11[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r89[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] - r87[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r37[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] - r89[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r42[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r22[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r11[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r90[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r22[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r11[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r12[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r86[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = -9.81; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r86[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r23[l] * r87[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r86[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r12[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r90[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r88[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r38[l] * r84[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r90[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r43[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r23[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r12[l] * r68[l]; }
   for (int l = 0; l < 4; ++l) { r90[l] = r90[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r90[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r44[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r78[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r44[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r90[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r42[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r71[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r93[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r92[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r14[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r13[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r13[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r71[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r92[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = 0.00046612810000000004; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r22[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r11[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r95[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r94[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r44[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r96[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r82[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = 0.04318; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r94[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r82[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r99[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r97[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r95[l] - r99[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r75[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r90[l] * r90[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r23[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r12[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r91[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r45[l] * r90[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r79[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r45[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r91[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r43[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r72[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r93[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r15[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r14[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r14[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r95[l] = r72[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r95[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r93[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = 0.22; }
+  for (int l = 0; l < 4; ++l) { r95[l] = 0.0; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r23[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r12[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r96[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r45[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r98[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r83[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r97[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r76[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r91[l] * r91[l]; }
   for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r101[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r92[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] + r101[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = 0.0; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r101[l]) || (r101[l] != r101[l])) ? r99[l] : r101[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r96[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r83[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = 0.00010040120320801924; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r101[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r100[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] - r104[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = (r95[l] <= r99[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r105[l] = -r97[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = (r95[l] <= r105[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r106[l] = 2.0 * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = sqrt(r99[l]); }
-  for (int l = 0; l < 4; ++l) { r102[l] = 0.01002004008016032; }
-  for (int l = 0; l < 4; ++l) { r103[l] = (r99[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r104[l] = 0.028498800000000005; }
-  for (int l = 0; l < 4; ++l) { r105[l] = (r103[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r103[l] = (r103[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r106[l] = 2.8441802400000005; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r106[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = (r103[l] != 0.0) ? r99[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r103[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r92[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = 0.004195152900000001; }
-  for (int l = 0; l < 4; ++l) { r107[l] = 0.12954000000000002; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r107[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r95[l] - r108[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r99[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r109[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r101[l]) || (r101[l] != r101[l])) ? r108[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = sqrt(r108[l]); }
-  for (int l = 0; l < 4; ++l) { r109[l] = (r108[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r110[l] = (r109[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r109[l] = (r109[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r106[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = (r109[l] != 0.0) ? r108[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r109[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r99[l] * r110[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r109[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = 0.011653202500000001; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r42[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r95[l] - r108[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r109[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r101[l]) || (r101[l] != r101[l])) ? r108[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = sqrt(r108[l]); }
-  for (int l = 0; l < 4; ++l) { r111[l] = (r108[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r111[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r111[l] = (r111[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r106[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = (r111[l] != 0.0) ? r108[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r109[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = 0.022840276900000005; }
-  for (int l = 0; l < 4; ++l) { r108[l] = 0.30226000000000003; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r108[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r95[l] - r113[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r111[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r114[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = ((r113[l] > r101[l]) || (r101[l] != r101[l])) ? r113[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = sqrt(r113[l]); }
-  for (int l = 0; l < 4; ++l) { r114[l] = (r113[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r115[l] = (r114[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r114[l] = (r114[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r106[l] * r113[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = (r114[l] != 0.0) ? r113[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r114[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r111[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r114[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = 0.0377563761; }
-  for (int l = 0; l < 4; ++l) { r113[l] = 0.38862; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r113[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r95[l] - r116[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r114[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] + r117[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = ((r116[l] > r101[l]) || (r101[l] != r101[l])) ? r116[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = sqrt(r116[l]); }
-  for (int l = 0; l < 4; ++l) { r117[l] = (r116[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r117[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r117[l] = (r117[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r106[l] * r116[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = (r117[l] != 0.0) ? r116[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r117[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r114[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r117[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = 0.0564015001; }
-  for (int l = 0; l < 4; ++l) { r116[l] = 0.47498; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r116[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r95[l] - r119[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r117[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r120[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = ((r119[l] > r101[l]) || (r101[l] != r101[l])) ? r119[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = sqrt(r119[l]); }
-  for (int l = 0; l < 4; ++l) { r120[l] = (r119[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r121[l] = (r120[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r120[l] = (r120[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r106[l] * r119[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = (r120[l] != 0.0) ? r119[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] + r120[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r117[l] * r121[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r120[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = 0.07877564890000002; }
-  for (int l = 0; l < 4; ++l) { r119[l] = 0.5613400000000001; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r119[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r95[l] - r122[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r120[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] > r101[l]) || (r101[l] != r101[l])) ? r122[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = sqrt(r122[l]); }
-  for (int l = 0; l < 4; ++l) { r123[l] = (r122[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r123[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r106[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] != 0.0) ? r122[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r120[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = 0.10487882250000002; }
-  for (int l = 0; l < 4; ++l) { r122[l] = 0.6477; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r122[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r95[l] - r125[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r123[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r126[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] > r101[l]) || (r101[l] != r101[l])) ? r125[l] : r101[l]; }
+  for (int l = 0; l < 4; ++l) { r107[l] = 1.0000000000000001e-20; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r97[l] - r106[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = 1e-24; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r100[l] > r99[l]) || (r99[l] != r99[l])) ? r100[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r106[l] / r108[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] / r106[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r108[l] > r103[l]) || (r103[l] != r103[l])) ? r108[l] : r103[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = (r104[l] != 0.0) ? r106[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r104[l] = (r104[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] < r103[l]) || (r103[l] != r103[l])) ? r108[l] : r103[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = (r104[l] != 0.0) ? r108[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r104[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] > r95[l]) || (r95[l] != r95[l])) ? r106[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] < r16[l]) || (r16[l] != r16[l])) ? r106[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r106[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r106[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r95[l]) || (r95[l] != r95[l])) ? r108[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] < r16[l]) || (r16[l] != r16[l])) ? r108[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r108[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r108[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r110[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r93[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = 0.18645124000000002; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r110[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = 0.04000000000000001; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r112[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = (r111[l] <= r113[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r114[l] = 18.296666666666674; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r114[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r116[l] = 0.1127016653792583; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r116[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = 2.0 * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r117[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r105[l] + r118[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r117[l] * r118[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r101[l] + r118[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = ((r118[l] > r95[l]) || (r95[l] != r95[l])) ? r118[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = sqrt(r118[l]); }
+  for (int l = 0; l < 4; ++l) { r118[l] = r115[l] * r118[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r118[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r119[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = 29.27466666666667; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r120[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r6[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r122[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r105[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r122[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r101[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = ((r123[l] > r95[l]) || (r95[l] != r95[l])) ? r123[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = sqrt(r123[l]); }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r121[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r123[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = 0.8872983346207417; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r122[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r124[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r105[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r124[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r101[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] > r95[l]) || (r95[l] != r95[l])) ? r125[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = sqrt(r125[l]); }
-  for (int l = 0; l < 4; ++l) { r126[l] = (r125[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r126[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r126[l] = (r126[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r106[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = (r126[l] != 0.0) ? r125[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r126[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r123[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r126[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = 0.1347110209; }
-  for (int l = 0; l < 4; ++l) { r125[l] = 0.73406; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r125[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r95[l] - r128[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r126[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = ((r128[l] > r101[l]) || (r101[l] != r101[l])) ? r128[l] : r101[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r115[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r125[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r16[l] - r106[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r114[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r116[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r106[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r127[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r105[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r127[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r101[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = ((r128[l] > r95[l]) || (r95[l] != r95[l])) ? r128[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r128[l] = sqrt(r128[l]); }
-  for (int l = 0; l < 4; ++l) { r129[l] = (r128[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r129[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r129[l] = (r129[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r106[l] * r128[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = (r129[l] != 0.0) ? r128[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r126[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = 0.16827224410000002; }
-  for (int l = 0; l < 4; ++l) { r128[l] = 0.82042; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r128[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r129[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = ((r95[l] > r101[l]) || (r101[l] != r101[l])) ? r95[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = sqrt(r95[l]); }
-  for (int l = 0; l < 4; ++l) { r100[l] = (r95[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r98[l] = (r100[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r100[l] = (r100[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r106[l] * r95[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = (r100[l] != 0.0) ? r95[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r129[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r103[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = 0.02159; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r95[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = 0.06477000000000001; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r132[l] * r110[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r133[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = 0.10795; }
-  for (int l = 0; l < 4; ++l) { r134[l] = r133[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r134[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = 0.15113000000000001; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r134[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r135[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = 0.19431; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r135[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r136[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = 0.23749; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r136[l] * r121[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r137[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = 0.28067000000000003; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r137[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = 0.32385; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r138[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r139[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = 0.36703; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r139[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = 0.41021; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r140[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r131[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r22[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r33[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r75[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r90[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r74[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r47[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r74[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r11[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r22[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r84[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r22[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r11[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r86[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r81[l] - r88[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r37[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r13[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r75[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r90[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r39[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r74[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = 1.6278476493840877e-05; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r74[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r131[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r110[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r126[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r128[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r129[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r120[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r6[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r106[l] + r130[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r130[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r130[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r101[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = sqrt(r131[l]); }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r127[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r131[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r130[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r122[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r106[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r124[l] * r100[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r98[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r105[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r82[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r44[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] - r82[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r11[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r49[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r37[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] - r82[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r40[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r71[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r37[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r75[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r124[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r101[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] > r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = sqrt(r105[l]); }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r126[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r105[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = (r113[l] != 0.0) ? r117[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r113[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r130[l] = 65.86800000000001; }
+  for (int l = 0; l < 4; ++l) { r132[l] = 0.25; }
+  for (int l = 0; l < 4; ++l) { r100[l] = sqrt(r100[l]); }
+  for (int l = 0; l < 4; ++l) { r133[l] = r16[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = 1e-12; }
+  for (int l = 0; l < 4; ++l) { r100[l] = ((r100[l] > r134[l]) || (r134[l] != r134[l])) ? r100[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r97[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] - r135[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = 0.8636; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r136[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r101[l] - r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] > r95[l]) || (r95[l] != r95[l])) ? r97[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = sqrt(r97[l]); }
+  for (int l = 0; l < 4; ++l) { r97[l] = r111[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r133[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r96[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r83[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r139[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r102[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = ((r139[l] > r95[l]) || (r95[l] != r95[l])) ? r139[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = sqrt(r139[l]); }
+  for (int l = 0; l < 4; ++l) { r140[l] = -r135[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = ((r139[l] > r140[l]) || (r140[l] != r140[l])) ? r139[l] : r140[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = ((r141[l] < r133[l]) || (r133[l] != r133[l])) ? r141[l] : r133[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r141[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = sqrt(r142[l]); }
+  for (int l = 0; l < 4; ++l) { r142[l] = r143[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r141[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = -r139[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = ((r139[l] > r140[l]) || (r140[l] != r140[l])) ? r139[l] : r140[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = ((r139[l] < r133[l]) || (r133[l] != r133[l])) ? r139[l] : r133[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r139[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = sqrt(r144[l]); }
+  for (int l = 0; l < 4; ++l) { r144[l] = r145[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r139[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = sqrt(r101[l]); }
+  for (int l = 0; l < 4; ++l) { r101[l] = r146[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r135[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r133[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r141[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r139[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r135[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = fabs(r135[l]); }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = fabs(r133[l]); }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = fabs(r139[l]); }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = fabs(r141[l]); }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r143[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = log(r148[l]); }
+  for (int l = 0; l < 4; ++l) { r148[l] = r138[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r6[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r132[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = 2.0 * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = 0.3333333333333333; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r101[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r138[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r135[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r130[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = 1.0 / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r140[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = (r124[l] != 0.0) ? r137[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r103[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = 0.33; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r137[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = (r113[l] != 0.0) ? r119[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r130[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = (r124[l] != 0.0) ? r97[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r104[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r23[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r34[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r76[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r91[l] * r75[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r48[l] * r90[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r75[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r12[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r23[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r85[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r23[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r12[l] * r87[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r87[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r82[l] - r89[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r38[l] * r87[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r14[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r76[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r91[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r40[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = 1.6278476493840877e-05; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r75[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r104[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = 0.66; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r135[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = (r113[l] != 0.0) ? r118[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r118[l] = 32.934000000000005; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r118[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] != 0.0) ? r147[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r113[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r106[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r83[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r45[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r83[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r12[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r50[l] * r87[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r38[l] * r90[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r83[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r41[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r72[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r38[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r76[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r113[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = 3.384566571011082; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r113[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r43[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r72[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r76[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r22[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r104[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r106[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r12[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r50[l] * r84[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r38[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r38[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r41[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r76[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r91[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] - r83[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r98[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r113[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r98[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r23[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r12[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r80[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = fabs(r77[l]); }
+  for (int l = 0; l < 4; ++l) { r80[l] = 0.0023205280407967393; }
+  for (int l = 0; l < 4; ++l) { r98[l] = (r92[l] <= r80[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r83[l] = 0.009276356260599783; }
+  for (int l = 0; l < 4; ++l) { r100[l] = (r98[l] != 0.0) ? r83[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r98[l] = (r98[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r126[l] = 3.9975195720603334; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r126[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = (r98[l] != 0.0) ? r92[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r98[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r100[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r23[l] * r84[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r39[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r53[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r55[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r49[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r20[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = 0.620084; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r98[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = 3.384566571011082; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r98[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r42[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r71[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r75[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r21[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r131[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] - r127[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r11[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r49[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r37[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] - r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r37[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r40[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r75[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r90[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] - r82[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r96[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r98[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r96[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r22[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r11[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r79[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = fabs(r76[l]); }
-  for (int l = 0; l < 4; ++l) { r79[l] = 0.0023205280407967393; }
-  for (int l = 0; l < 4; ++l) { r96[l] = (r91[l] <= r79[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r82[l] = 0.009276356260599783; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r96[l] != 0.0) ? r82[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r96[l] = (r96[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r121[l] = 3.9975195720603334; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r121[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = (r96[l] != 0.0) ? r91[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r96[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r22[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r38[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r52[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r54[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r48[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r19[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = 0.620084; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r91[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r65[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r54[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r34[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r19[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r64[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = -38.832885000000005; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r118[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r43[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = r65[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r43[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r64[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] - r145[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r110[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = 2.3441006151130855e-05; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r110[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r32[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r11[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r22[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r142[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] - r11[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r38[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r49[l] * r78[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r40[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r68[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r90[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r71[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r21[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r15[l] * r78[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r22[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r54[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r34[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r52[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r54[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r48[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r64[l] * r78[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r69[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r118[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r43[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = 1.2626978503932735; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r42[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r69[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r42[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r96[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r69[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r64[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r65[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r92[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = ((r112[l] > r101[l]) || (r101[l] != r101[l])) ? r112[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = sqrt(r112[l]); }
-  for (int l = 0; l < 4; ++l) { r80[l] = 0.008350033400133601; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r112[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r130[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r130[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r68[l] = 3.4130162880000006; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r68[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r130[l] != 0.0) ? r112[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r99[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = ((r130[l] > r101[l]) || (r101[l] != r101[l])) ? r130[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = sqrt(r130[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r130[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r68[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r130[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r99[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r109[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = ((r11[l] > r101[l]) || (r101[l] != r101[l])) ? r11[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = sqrt(r11[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r11[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r68[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r11[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r109[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r111[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = ((r130[l] > r101[l]) || (r101[l] != r101[l])) ? r130[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = sqrt(r130[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r130[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r68[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r130[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r111[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r114[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = ((r11[l] > r101[l]) || (r101[l] != r101[l])) ? r11[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = sqrt(r11[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r11[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r68[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r11[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r114[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r117[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = ((r130[l] > r101[l]) || (r101[l] != r101[l])) ? r130[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = sqrt(r130[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r130[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r68[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r130[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r117[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r120[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = ((r11[l] > r101[l]) || (r101[l] != r101[l])) ? r11[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = sqrt(r11[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r11[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r68[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r11[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r120[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r123[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = ((r130[l] > r101[l]) || (r101[l] != r101[l])) ? r130[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = sqrt(r130[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r130[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r68[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r130[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r123[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r126[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = ((r11[l] > r101[l]) || (r101[l] != r101[l])) ? r11[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = sqrt(r11[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r11[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r68[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r11[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r126[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r129[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = ((r143[l] > r101[l]) || (r101[l] != r101[l])) ? r143[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = sqrt(r143[l]); }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r143[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r130[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r130[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r68[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r130[l] != 0.0) ? r143[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r129[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r127[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r22[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r35[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r73[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = 6.483812943240901e-05; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r73[l] * r3[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r22[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] - r100[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r7[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r59[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r22[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = x[28 + l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r60[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r16[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r63[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = tanh(r130[l]); }
-  for (int l = 0; l < 4; ++l) { r130[l] = r66[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r16[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r71[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r58[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] - r89[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r40[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] - r86[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = 0.06870670139152496; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r86[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = 0.7307279226812926; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r89[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r88[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] + r87[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r14[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r71[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] - r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r44[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r103[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] - r131[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r15[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r90[l] + r105[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r48[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r19[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r70[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r69[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r65[l] * r78[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = -1.024164; }
-  for (int l = 0; l < 4; ++l) { r32[l] = r115[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = -11.607192000000001; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r78[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r32[l] = r32[l] - r70[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r32[l]; }
-  for (int l = 0; l < 4; ++l) { r32[l] = -10.322554926965012; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r32[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r35[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r42[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r69[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r96[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r69[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r65[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r67[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r105[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] - r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r57[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r59[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r105[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = x[32 + l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r60[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r16[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r63[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r65[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = tanh(r127[l]); }
-  for (int l = 0; l < 4; ++l) { r127[l] = r66[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r127[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r16[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r90[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r6[l] * r27[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r3[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r5[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r90[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r1[l] * r27[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r3[l] - r90[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = 2.0 * r1[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r6[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r10[l] + r65[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = sin(r65[l]); }
-  for (int l = 0; l < 4; ++l) { r144[l] = r9[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r8[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r15[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r14[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r13[l] - r70[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r18[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r20[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r21[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r35[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r69[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = cos(r65[l]); }
-  for (int l = 0; l < 4; ++l) { r124[l] = r18[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r65[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r15[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r144[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r7[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r29[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r28[l] + r75[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r75[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r94[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r6[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r31[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = sin(r94[l]); }
-  for (int l = 0; l < 4; ++l) { r71[l] = r65[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = cos(r94[l]); }
-  for (int l = 0; l < 4; ++l) { r84[l] = r69[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r33[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r38[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r65[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r38[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r69[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r37[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r9[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r42[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r65[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r69[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r44[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r15[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r14[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r13[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r65[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r47[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r65[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r69[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r87[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r37[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r87[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r39[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] - r87[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r69[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r87[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r49[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r37[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r21[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r69[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r49[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r37[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r65[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r38[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r52[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r54[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r142[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r93[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r81[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r69[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r65[l] * r11[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r11[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r65[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r69[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] + r88[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r38[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r40[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r18[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r88[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r21[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r15[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r87[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r54[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r34[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] + r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r43[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r53[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] + r71[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r87[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r94[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r143[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r55[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r65[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r55[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r58[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r69[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r88[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r38[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r35[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r48[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r81[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r65[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r69[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r87[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r65[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r66[l] * r98[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r55[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r35[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r20[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r65[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = -38.832885000000005; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r127[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r44[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r66[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r44[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r65[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] - r148[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = 2.3441006151130855e-05; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r121[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r33[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r12[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r23[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] * r84[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r39[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r50[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r41[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r69[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r91[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r72[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] - r124[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r22[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r16[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r23[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r55[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r35[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r53[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r55[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r49[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r65[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r70[l] * r98[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r127[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r44[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = 1.2626978503932735; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r43[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r70[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r43[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r98[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r70[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = -6.972305778334671e-05; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r65[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r66[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r140[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r95[l] <= r81[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] > r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = sqrt(r81[l]); }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r115[l] > r99[l]) || (r99[l] != r99[l])) ? r115[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r81[l] / r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = -r147[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r140[l] / r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r147[l] > r81[l]) || (r81[l] != r81[l])) ? r147[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = (r124[l] != 0.0) ? r69[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] < r81[l]) || (r81[l] != r81[l])) ? r147[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] != 0.0) ? r147[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] > r95[l]) || (r95[l] != r95[l])) ? r69[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] < r16[l]) || (r16[l] != r16[l])) ? r69[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r69[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r124[l] = r69[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] - r124[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r38[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r19[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] > r95[l]) || (r95[l] != r95[l])) ? r147[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] < r16[l]) || (r16[l] != r16[l])) ? r147[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r147[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r147[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] - r81[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r93[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r110[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = (r81[l] <= r95[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r84[l] = 21.956000000000007; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r84[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r116[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = ((r77[l] > r95[l]) || (r95[l] != r95[l])) ? r77[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = sqrt(r77[l]); }
   for (int l = 0; l < 4; ++l) { r77[l] = r94[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r58[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r40[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r14[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r15[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r130[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r48[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r19[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r7[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r75[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r71[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r58[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r23[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r94[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r58[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r23[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r81[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r83[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r131[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] - r124[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r77[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = 500.0; }
-  for (int l = 0; l < 4; ++l) { r87[l] = 35.0; }
-  for (int l = 0; l < 4; ++l) { r35[l] = u[0 + l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r87[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = 2.0 * r3[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r35[l] - r88[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = 0.2; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r11[l] * r61[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r124[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r6[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r61[l] + r142[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r60[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r16[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r63[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r146[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = tanh(r145[l]); }
-  for (int l = 0; l < 4; ++l) { r145[l] = r66[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r145[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r16[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r94[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r7[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r59[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r41[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r46[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r30[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r30[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r30[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r30[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r6[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r64[l] + r30[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r145[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r65[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r81[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r147[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r69[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r65[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r69[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r46[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r57[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r45[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r57[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] / r50[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r6[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r72[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r149[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] + r67[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r33[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r58[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r30[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r8[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r149[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r47[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r58[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r24[l] = r24[l] + r12[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r57[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r15[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r38[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r147[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r38[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r145[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r15[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r40[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r30[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r15[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r147[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] + r151[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r38[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] - r151[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r65[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r38[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r145[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r30[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r69[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r85[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r65[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r85[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r69[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r154[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r37[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r42[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r65[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r69[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r65[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r69[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r157[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r44[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r12[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r44[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r157[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r42[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r149[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r14[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r13[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r13[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r149[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r161[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r65[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r69[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r159[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r44[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r150[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r159[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r150[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r97[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r57[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r157[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r92[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r101[l]) || (r101[l] != r101[l])) ? r164[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = sqrt(r164[l]); }
-  for (int l = 0; l < 4; ++l) { r166[l] = (r164[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r167[l] = (r166[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r166[l] = (r166[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r106[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = (r166[l] != 0.0) ? r164[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r92[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r107[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r99[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r101[l]) || (r101[l] != r101[l])) ? r164[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = sqrt(r164[l]); }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r164[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r169[l] = (r168[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r106[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] != 0.0) ? r164[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r169[l] = r169[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r99[l] * r169[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r42[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r161[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r109[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r101[l]) || (r101[l] != r101[l])) ? r168[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = sqrt(r168[l]); }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r168[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r164[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r106[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0) ? r168[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r109[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r108[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r111[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r101[l]) || (r101[l] != r101[l])) ? r164[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = sqrt(r164[l]); }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r164[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r171[l] = (r168[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r106[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] != 0.0) ? r164[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r171[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r111[l] * r171[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r113[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r161[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r114[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r101[l]) || (r101[l] != r101[l])) ? r168[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = sqrt(r168[l]); }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r168[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r172[l] = (r164[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r106[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0) ? r168[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r114[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r116[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r117[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r101[l]) || (r101[l] != r101[l])) ? r164[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = sqrt(r164[l]); }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r164[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r173[l] = (r168[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r106[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] != 0.0) ? r164[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r117[l] * r173[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r119[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r161[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r120[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r101[l]) || (r101[l] != r101[l])) ? r168[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = sqrt(r168[l]); }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r168[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r174[l] = (r164[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r106[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0) ? r168[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r120[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r122[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r123[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r101[l]) || (r101[l] != r101[l])) ? r164[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = sqrt(r164[l]); }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r164[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r175[l] = (r168[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r106[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] != 0.0) ? r164[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r123[l] * r175[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r125[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r161[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r126[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r101[l]) || (r101[l] != r101[l])) ? r168[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = sqrt(r168[l]); }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r168[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r164[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r106[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0) ? r168[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r126[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r128[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r163[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r129[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = ((r161[l] > r101[l]) || (r101[l] != r101[l])) ? r161[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = sqrt(r161[l]); }
-  for (int l = 0; l < 4; ++l) { r165[l] = (r161[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r163[l] = (r165[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r165[l] = (r165[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r106[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = (r165[l] != 0.0) ? r161[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r129[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r166[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r95[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r132[l] * r169[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r133[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r134[l] * r171[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r135[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r136[l] * r173[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r137[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r138[l] * r175[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r139[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r140[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r161[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r65[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r33[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r57[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r157[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r47[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r50[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r69[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r65[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r65[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r69[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r62[l] - r155[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r37[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r13[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r57[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r157[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r39[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r160[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r74[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r161[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r169[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r171[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r173[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r167[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r44[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r69[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r49[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r37[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r40[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r149[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r37[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r57[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r98[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r42[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r149[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r57[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r21[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r161[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] - r163[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r69[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r49[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r37[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r163[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r37[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r40[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r57[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r157[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r98[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r65[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r69[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = fabs(r51[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] <= r79[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r162[l] = (r112[l] != 0.0) ? r82[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r121[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r158[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r65[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r38[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r52[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r48[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r19[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r91[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r145[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r54[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r34[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r19[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r30[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r175[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r118[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r43[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r145[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r43[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r173[l] = r30[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] - r173[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r110[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r81[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r69[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r65[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r69[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r38[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r49[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r40[l] * r41[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r41[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r157[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r149[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r176[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r21[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r15[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r65[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r54[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r34[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r52[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r54[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r48[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r30[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r147[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r118[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r43[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r42[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r147[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r42[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r96[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r147[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r30[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r145[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r92[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] > r101[l]) || (r101[l] != r101[l])) ? r158[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = sqrt(r158[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r45[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r68[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r158[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r92[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r99[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = ((r112[l] > r101[l]) || (r101[l] != r101[l])) ? r112[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = sqrt(r112[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r112[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r68[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r112[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r99[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r109[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r101[l]) || (r101[l] != r101[l])) ? r176[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r176[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r68[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r176[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r109[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r111[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = ((r112[l] > r101[l]) || (r101[l] != r101[l])) ? r112[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = sqrt(r112[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r112[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r68[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r112[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r111[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r114[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r101[l]) || (r101[l] != r101[l])) ? r176[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r176[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r68[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r176[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r114[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r117[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = ((r112[l] > r101[l]) || (r101[l] != r101[l])) ? r112[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = sqrt(r112[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r112[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r68[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r112[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r117[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r120[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r101[l]) || (r101[l] != r101[l])) ? r176[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r176[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r68[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r176[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r120[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r123[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = ((r112[l] > r101[l]) || (r101[l] != r101[l])) ? r112[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = sqrt(r112[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r112[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r68[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r112[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r123[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r126[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r101[l]) || (r101[l] != r101[l])) ? r176[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r176[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r158[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r68[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r158[l] != 0.0) ? r176[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r126[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r129[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = ((r160[l] > r101[l]) || (r101[l] != r101[l])) ? r160[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = sqrt(r160[l]); }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r160[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = (r112[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r68[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r160[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r129[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r45[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] + r65[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r94[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r67[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r73[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r67[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = 35.129599999999996; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r97[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r6[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = sqrt(r131[l]); }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r122[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r147[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r147[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = ((r148[l] > r95[l]) || (r95[l] != r95[l])) ? r148[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = sqrt(r148[l]); }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r16[l] - r69[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r84[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r116[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r69[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r148[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r148[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] > r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = sqrt(r105[l]); }
+  for (int l = 0; l < 4; ++l) { r105[l] = r147[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r6[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r69[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r148[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r148[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = sqrt(r131[l]); }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r122[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = ((r94[l] > r95[l]) || (r95[l] != r95[l])) ? r94[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = sqrt(r94[l]); }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r12[l] != 0.0) ? r77[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r12[l] = (r12[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r147[l] = 19.7604; }
+  for (int l = 0; l < 4; ++l) { r115[l] = sqrt(r115[l]); }
+  for (int l = 0; l < 4; ++l) { r69[l] = r16[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] > r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = sqrt(r81[l]); }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = 0.008350033400133601; }
+  for (int l = 0; l < 4; ++l) { r105[l] = ((r81[l] < r69[l]) || (r69[l] != r69[l])) ? r81[l] : r69[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r105[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = sqrt(r148[l]); }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r105[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r95[l] < r69[l]) || (r69[l] != r69[l])) ? r95[l] : r69[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r69[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = sqrt(r105[l]); }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r69[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r147[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = ((r115[l] > r134[l]) || (r134[l] != r134[l])) ? r115[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = 1.0 / r115[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] / r115[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = (r12[l] != 0.0) ? r94[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r12[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r124[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r23[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r36[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r74[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = 6.483812943240901e-05; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r74[l] * r3[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r23[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r117[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r8[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r60[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r23[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = x[28 + l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r61[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r17[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r64[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = tanh(r12[l]); }
+  for (int l = 0; l < 4; ++l) { r12[l] = r67[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r17[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r72[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r59[l] * r90[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] - r90[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r41[l] * r87[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] - r87[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = 0.06870670139152496; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r87[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = 0.7307279226812926; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r90[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r89[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r88[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r15[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] - r82[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r45[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] * r96[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r7[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r77[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r67[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = u[4 + l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r87[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = 2.0 * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r67[l] - r65[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r11[l] * r22[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] - r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r124[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r6[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r22[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r60[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r16[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r63[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r163[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = tanh(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r176[l] = r66[l] * r176[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r176[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r16[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r149[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r58[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r40[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r153[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r86[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r89[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r155[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r14[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r62[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r44[l] * r162[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r166[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r161[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r15[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r157[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r48[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r19[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] - r148[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r147[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r145[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r115[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r78[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r32[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r42[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r147[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r96[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r147[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r59[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r167[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r71[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r77[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r167[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = u[8 + l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = 2.0 * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r87[l] - r167[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r11[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r124[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r6[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r105[l] + r6[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r60[l] * r6[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r16[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r63[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = tanh(r145[l]); }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] - r103[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r104[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r100[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r16[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r91[l] + r106[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r49[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r20[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r71[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r70[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r66[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = -1.024164; }
+  for (int l = 0; l < 4; ++l) { r33[l] = r128[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = -11.607192000000001; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r79[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r33[l] = r33[l] - r71[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r33[l]; }
+  for (int l = 0; l < 4; ++l) { r33[l] = -10.322554926965012; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r33[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r36[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r43[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r70[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r98[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r106[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] - r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r58[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r60[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r106[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = x[32 + l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r61[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r17[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r64[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r66[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = tanh(r124[l]); }
+  for (int l = 0; l < 4; ++l) { r124[l] = r67[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r124[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r17[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r91[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r7[l] * r28[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r3[l] + r117[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r5[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r91[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r1[l] * r28[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r3[l] - r91[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = 2.0 * r1[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r7[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r11[l] + r66[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = sin(r66[l]); }
+  for (int l = 0; l < 4; ++l) { r108[l] = r10[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r9[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r16[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r15[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r14[l] - r71[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r71[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r19[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r21[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r22[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r36[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r70[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = cos(r66[l]); }
+  for (int l = 0; l < 4; ++l) { r100[l] = r19[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r66[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r104[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r16[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r108[l] + r104[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r26[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r8[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r30[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r29[l] + r76[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r76[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r96[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r7[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r32[l] + r96[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = sin(r96[l]); }
+  for (int l = 0; l < 4; ++l) { r72[l] = r66[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = cos(r96[l]); }
+  for (int l = 0; l < 4; ++l) { r85[l] = r70[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r34[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r39[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r66[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r39[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r70[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r38[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r10[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r43[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r66[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r70[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r45[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r16[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r15[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r14[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r69[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r66[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r48[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r66[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r70[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] - r88[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r38[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r88[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r40[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] - r88[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r70[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r88[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r50[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r38[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r22[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r70[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r50[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r38[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r66[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r39[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r53[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r55[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r82[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r70[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r66[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r69[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r66[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r70[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r89[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r39[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r41[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r19[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] - r89[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r22[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r16[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r72[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r88[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r55[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r35[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r44[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r54[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r88[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r96[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r37[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r94[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r56[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r66[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r56[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r59[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r70[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r89[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r39[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r36[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r49[l] - r72[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r82[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r66[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r70[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r88[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r66[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r70[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r100[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r39[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r71[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r20[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r96[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r59[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r41[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r78[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r15[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r16[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r12[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r49[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r20[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r8[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r76[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] - r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r72[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] - r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r59[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r24[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r71[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r96[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r59[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r24[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r100[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r82[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r71[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r115[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r104[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r100[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r78[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r100[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = 500.0; }
+  for (int l = 0; l < 4; ++l) { r88[l] = 35.0; }
+  for (int l = 0; l < 4; ++l) { r36[l] = u[0 + l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r88[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = 2.0 * r3[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r36[l] - r89[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = 0.2; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r69[l] * r62[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r100[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r7[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r62[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r61[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r17[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r64[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r125[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = tanh(r129[l]); }
+  for (int l = 0; l < 4; ++l) { r129[l] = r67[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r129[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r17[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r96[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r8[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r60[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r123[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r42[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r47[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r31[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r7[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r65[l] + r31[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r129[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r66[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r82[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r123[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r70[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r101[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r66[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r70[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r47[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r58[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r46[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r58[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] - r58[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r7[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r73[l] + r47[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r101[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r34[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r59[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r31[l] + r47[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r9[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r101[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r48[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r59[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] + r13[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r58[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r16[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r39[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r123[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r39[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r129[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r41[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r31[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r16[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r123[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r39[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r66[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r39[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r129[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r31[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r143[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r70[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r86[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r66[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r86[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r70[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r133[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r143[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r38[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r133[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r43[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r66[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r70[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r66[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r70[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r111[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r45[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r13[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r45[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r111[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r43[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r101[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r15[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r14[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r14[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r101[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r66[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r70[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r149[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r45[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r144[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r153[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r151[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r58[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r111[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r155[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r149[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r144[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r155[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r154[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] - r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = (r95[l] <= r153[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r158[l] = -r151[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = (r95[l] <= r158[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r159[l] = 2.0 * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = sqrt(r153[l]); }
+  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r151[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r154[l] > r99[l]) || (r99[l] != r99[l])) ? r154[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r159[l] / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] / r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = ((r153[l] > r156[l]) || (r156[l] != r156[l])) ? r153[l] : r156[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = (r157[l] != 0.0) ? r159[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r157[l] = (r157[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] < r156[l]) || (r156[l] != r156[l])) ? r153[l] : r156[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = (r157[l] != 0.0) ? r153[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = ((r159[l] > r95[l]) || (r95[l] != r95[l])) ? r159[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = ((r159[l] < r16[l]) || (r16[l] != r16[l])) ? r159[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r159[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r159[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] < r16[l]) || (r16[l] != r16[l])) ? r153[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r160[l] = r153[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r153[l] * r160[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] - r161[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r93[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r110[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r112[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = (r161[l] <= r162[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r114[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r116[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = 2.0 * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r164[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r158[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r164[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r155[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] > r95[l]) || (r95[l] != r95[l])) ? r165[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = sqrt(r165[l]); }
+  for (int l = 0; l < 4; ++l) { r165[l] = r163[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r165[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r166[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r120[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r6[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r168[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r158[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r168[l] * r169[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r155[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = ((r169[l] > r95[l]) || (r95[l] != r95[l])) ? r169[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = sqrt(r169[l]); }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r169[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r167[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r169[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r122[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r168[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r158[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r168[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r155[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] > r95[l]) || (r95[l] != r95[l])) ? r170[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = sqrt(r170[l]); }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r163[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r170[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r16[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = r114[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r116[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r159[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r172[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r158[l] + r173[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r172[l] * r173[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r155[l] + r173[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = ((r173[l] > r95[l]) || (r95[l] != r95[l])) ? r173[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = sqrt(r173[l]); }
+  for (int l = 0; l < 4; ++l) { r173[l] = r171[l] * r173[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r173[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r174[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r120[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r6[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r159[l] + r175[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r175[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r158[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r175[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r155[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r95[l]) || (r95[l] != r95[l])) ? r176[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r176[l]); }
+  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r172[l] * r175[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r176[l] * r175[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r175[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r122[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r159[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r168[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r175[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r168[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r155[l] + r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] > r95[l]) || (r95[l] != r95[l])) ? r158[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = sqrt(r158[l]); }
+  for (int l = 0; l < 4; ++l) { r171[l] = r171[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r171[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r158[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = (r162[l] != 0.0) ? r164[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r168[l] = (r162[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r154[l] = sqrt(r154[l]); }
+  for (int l = 0; l < 4; ++l) { r175[l] = r16[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = ((r154[l] > r134[l]) || (r134[l] != r134[l])) ? r154[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r151[l] / r154[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] - r177[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r136[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r155[l] - r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = ((r151[l] > r95[l]) || (r95[l] != r95[l])) ? r151[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = sqrt(r151[l]); }
+  for (int l = 0; l < 4; ++l) { r151[l] = r161[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r175[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r149[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = r144[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r179[l] - r180[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r179[l] / r154[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r179[l] * r179[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = r102[l] - r179[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = ((r180[l] > r95[l]) || (r95[l] != r95[l])) ? r180[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = sqrt(r180[l]); }
+  for (int l = 0; l < 4; ++l) { r181[l] = -r177[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = ((r180[l] > r181[l]) || (r181[l] != r181[l])) ? r180[l] : r181[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = ((r182[l] < r175[l]) || (r175[l] != r175[l])) ? r182[l] : r175[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r182[l] * r182[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r179[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r184[l] = sqrt(r183[l]); }
+  for (int l = 0; l < 4; ++l) { r183[l] = r184[l] * r183[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r182[l] * r183[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] - r185[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = -r180[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = ((r180[l] > r181[l]) || (r181[l] != r181[l])) ? r180[l] : r181[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = ((r180[l] < r175[l]) || (r175[l] != r175[l])) ? r180[l] : r175[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r180[l] * r180[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r179[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r186[l] = sqrt(r185[l]); }
+  for (int l = 0; l < 4; ++l) { r185[l] = r186[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r187[l] = r180[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] + r187[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r187[l] = sqrt(r155[l]); }
+  for (int l = 0; l < 4; ++l) { r155[l] = r187[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r177[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r175[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r182[l] * r184[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] - r189[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r180[l] * r186[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] + r189[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r177[l] * r187[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] + r189[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = fabs(r177[l]); }
+  for (int l = 0; l < 4; ++l) { r189[l] = r189[l] + r187[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = fabs(r175[l]); }
+  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r189[l] * r175[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = fabs(r180[l]); }
+  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] + r186[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = fabs(r182[l]); }
+  for (int l = 0; l < 4; ++l) { r182[l] = r182[l] + r184[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] * r182[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r189[l] / r180[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = log(r189[l]); }
+  for (int l = 0; l < 4; ++l) { r189[l] = r179[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] + r189[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r6[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r179[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] - r179[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r132[l] * r178[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = 2.0 * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r183[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r155[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r138[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] - r181[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r177[l] * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] + r181[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r130[l] * r178[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = 1.0 / r154[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r181[l] / r154[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = (r168[l] != 0.0) ? r178[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r178[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r156[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r160[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r137[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r174[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r158[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r162[l] != 0.0) ? r166[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r177[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r130[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = (r168[l] != 0.0) ? r151[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r157[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r66[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r34[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r58[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r111[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r48[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r70[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r66[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r139[l]; }
   for (int l = 0; l < 4; ++l) { r145[l] = r66[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r145[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r16[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r157[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r127[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r2[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r70[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r63[l] - r145[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r38[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r139[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r14[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r58[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r111[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r40[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r75[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r157[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r153[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r135[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r167[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r173[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = (r162[l] != 0.0) ? r165[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r118[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] / r154[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = (r168[l] != 0.0) ? r188[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r159[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r45[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r50[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r38[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r41[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r101[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r38[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r58[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r113[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r43[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r101[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r58[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r22[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r157[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r162[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r50[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r38[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r38[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r41[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r58[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r111[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r113[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r66[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r70[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r77[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = fabs(r52[l]); }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r146[l] <= r80[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r152[l] = (r77[l] != 0.0) ? r83[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r126[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0) ? r146[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r66[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r39[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r53[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r55[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r49[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r20[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r92[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r129[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r55[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r35[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r20[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r31[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r188[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r127[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r44[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r129[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r44[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r31[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r121[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r82[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r70[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r66[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r70[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r39[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r50[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r41[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r111[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r101[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r168[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r22[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r16[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r55[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r35[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r53[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r55[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r49[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r31[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r123[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r77[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r127[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r44[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r43[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r123[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r43[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r98[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r123[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r31[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r129[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r140[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = -r146[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r95[l] <= r146[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] > r95[l]) || (r95[l] != r95[l])) ? r146[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = sqrt(r146[l]); }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r150[l] > r99[l]) || (r99[l] != r99[l])) ? r150[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r146[l] / r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = -r46[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r140[l] / r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = -r146[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = ((r46[l] > r146[l]) || (r146[l] != r146[l])) ? r46[l] : r146[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = (r77[l] != 0.0) ? r168[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r146[l]) || (r146[l] != r146[l])) ? r46[l] : r146[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0) ? r46[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r95[l]) || (r95[l] != r95[l])) ? r168[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] < r16[l]) || (r16[l] != r16[l])) ? r168[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r168[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r168[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] > r95[l]) || (r95[l] != r95[l])) ? r46[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r16[l]) || (r16[l] != r16[l])) ? r46[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r46[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r46[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r93[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r110[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = (r146[l] <= r95[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r84[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r70[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r70[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r95[l]) || (r95[l] != r95[l])) ? r142[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = sqrt(r142[l]); }
+  for (int l = 0; l < 4; ++l) { r142[l] = r42[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r97[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r6[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r51[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r51[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = ((r151[l] > r95[l]) || (r95[l] != r95[l])) ? r151[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = sqrt(r151[l]); }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r122[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] > r95[l]) || (r95[l] != r95[l])) ? r70[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = sqrt(r70[l]); }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r16[l] - r168[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r84[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r168[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = ((r51[l] > r95[l]) || (r95[l] != r95[l])) ? r51[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = sqrt(r51[l]); }
+  for (int l = 0; l < 4; ++l) { r51[l] = r46[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r97[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r6[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r168[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r70[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r70[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = ((r151[l] > r95[l]) || (r95[l] != r95[l])) ? r151[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = sqrt(r151[l]); }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r122[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r168[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r168[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] > r95[l]) || (r95[l] != r95[l])) ? r42[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = sqrt(r42[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = (r162[l] != 0.0) ? r142[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r162[l] = (r162[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r150[l] = sqrt(r150[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] > r95[l]) || (r95[l] != r95[l])) ? r146[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = sqrt(r146[l]); }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r46[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = ((r81[l] < r46[l]) || (r46[l] != r46[l])) ? r81[l] : r46[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r146[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = sqrt(r42[l]); }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r95[l] < r46[l]) || (r46[l] != r46[l])) ? r95[l] : r46[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r46[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = sqrt(r146[l]); }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r147[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] > r134[l]) || (r134[l] != r134[l])) ? r150[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = 1.0 / r150[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] / r150[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = (r162[l] != 0.0) ? r168[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r77[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r142[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r96[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r74[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r164[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r8[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r78[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r68[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = u[4 + l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r88[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = 2.0 * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r68[l] - r66[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r69[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r100[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r7[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r23[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r61[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r17[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r64[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = tanh(r46[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r67[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r46[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r17[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r101[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r59[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r133[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r41[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r141[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r87[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r90[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r145[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r143[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r15[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r101[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r63[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r45[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r156[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r157[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r16[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r111[l] + r159[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r49[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r20[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r123[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r129[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r128[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r79[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r33[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r96[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r43[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r123[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r98[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r60[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r72[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r78[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = u[8 + l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = 2.0 * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r88[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r69[l] * r106[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r100[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r7[l] = r106[l] + r7[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r61[l] * r7[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r17[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r64[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r123[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = tanh(r129[l]); }
+  for (int l = 0; l < 4; ++l) { r129[l] = r67[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r129[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r17[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r124[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r2[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r164[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r4[l]; }
   for (int l = 0; l < 4; ++l) { x_next[0 + l] = r0[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r2[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r5[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r2[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r5[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r4[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r64[l] - r4[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r7[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r77[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r157[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r143[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r75[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r127[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r75[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r2[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r75[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r65[l] - r4[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r8[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r78[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r94[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r78[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r76[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r124[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r76[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r2[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r76[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r1[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r31[l] + r0[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r32[l] + r0[l]; }
   for (int l = 0; l < 4; ++l) { x_next[4 + l] = r0[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r2[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r5[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r75[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r1[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r72[l] - r75[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r143[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r71[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] / r84[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r127[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r2[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r143[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r2[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r5[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r76[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r1[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r73[l] - r76[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r94[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r72[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r72[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r124[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r2[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r1[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r10[l] + r0[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r11[l] + r0[l]; }
   for (int l = 0; l < 4; ++l) { x_next[8 + l] = r0[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r2[l] * r27[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r2[l] * r28[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r5[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] + r103[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r1[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r103[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r127[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] + r103[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = sin(r10[l]); }
-  for (int l = 0; l < 4; ++l) { r0[l] = r9[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r8[l] - r0[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r15[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r14[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r13[l] - r17[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r18[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r20[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r21[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r103[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = cos(r10[l]); }
-  for (int l = 0; l < 4; ++l) { r20[l] = r18[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r10[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r15[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r0[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r7[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r29[l] = r29[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r29[l]; }
-  for (int l = 0; l < 4; ++l) { r29[l] = r28[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] - r29[l]; }
-  for (int l = 0; l < 4; ++l) { r29[l] = r1[l] * r64[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r29[l]; }
-  for (int l = 0; l < 4; ++l) { r29[l] = r127[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] + r29[l]; }
-  for (int l = 0; l < 4; ++l) { r29[l] = sin(r31[l]); }
-  for (int l = 0; l < 4; ++l) { r84[l] = r10[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = cos(r31[l]); }
-  for (int l = 0; l < 4; ++l) { r71[l] = r103[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r33[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r38[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r10[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r38[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r103[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r37[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r9[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r42[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r10[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r103[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r44[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r15[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] - r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r14[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r13[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r10[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r47[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r10[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r103[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r37[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r39[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r103[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r49[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r37[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r21[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r103[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r49[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r37[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r10[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r38[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r52[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r54[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r29[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r103[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r10[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r10[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r103[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r38[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r40[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r18[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r21[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r15[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] - r84[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r54[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r34[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r43[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r53[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r31[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r71[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r26[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r130[l] * r25[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r55[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r10[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r58[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r103[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r83[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r38[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r48[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r29[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r10[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r103[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] - r36[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r10[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r20[l] = r103[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r20[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r38[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] + r19[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r31[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r58[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r40[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r55[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r14[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r15[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r9[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r48[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r19[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r144[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r7[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r28[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r55[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r71[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r55[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r58[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r23[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] + r17[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r31[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r58[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r23[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r29[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] - r17[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r77[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r45[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r23[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r55[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] + r23[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r1[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r61[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = 2.0 * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r35[l] - r100[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r11[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] - r142[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r124[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r127[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r142[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r60[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r16[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r20[l] = r63[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r20[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = tanh(r23[l]); }
-  for (int l = 0; l < 4; ++l) { r23[l] = r66[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r23[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r16[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r31[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r20[l] = r23[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r10[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r29[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r143[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r103[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] - r84[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r10[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r103[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r53[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r84[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r53[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r33[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r58[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = r4[l] + r75[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r8[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r84[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r47[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r58[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r18[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r76[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r8[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r15[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r38[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r143[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r38[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r23[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r15[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r40[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r4[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r15[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r143[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r38[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r10[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r38[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r23[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r4[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r103[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r85[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r10[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r103[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r37[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r42[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r10[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r103[l] * r20[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r103[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r1[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] - r103[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r124[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r103[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = sin(r11[l]); }
+  for (int l = 0; l < 4; ++l) { r0[l] = r10[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r9[l] - r0[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r16[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r15[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r14[l] - r18[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r19[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] + r21[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r22[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r103[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r11[l] = cos(r11[l]); }
+  for (int l = 0; l < 4; ++l) { r21[l] = r19[l] * r11[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r11[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r16[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r0[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r26[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r8[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = r30[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = r29[l] + r30[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = r29[l] * r0[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r30[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = r1[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r32[l] = r32[l] - r30[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = r124[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r32[l] = r32[l] + r30[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = sin(r32[l]); }
+  for (int l = 0; l < 4; ++l) { r85[l] = r11[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r32[l] = cos(r32[l]); }
+  for (int l = 0; l < 4; ++l) { r72[l] = r103[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r34[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r39[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r11[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r39[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r103[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r38[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r10[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r43[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r11[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r103[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r45[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r16[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r15[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r14[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r148[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r10[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r103[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r148[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r44[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r76[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r44[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r148[l] * r162[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r42[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r84[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r14[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r13[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r13[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r84[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r57[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r10[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r103[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r57[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r161[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r44[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r147[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r62[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r161[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r147[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r57[l] - r97[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r18[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r148[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r92[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] > r101[l]) || (r101[l] != r101[l])) ? r97[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = sqrt(r97[l]); }
-  for (int l = 0; l < 4; ++l) { r152[l] = (r97[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r154[l] = (r152[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r152[l] = (r152[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r106[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = (r152[l] != 0.0) ? r97[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r92[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r57[l] - r107[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r99[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = ((r107[l] > r101[l]) || (r101[l] != r101[l])) ? r107[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = sqrt(r107[l]); }
-  for (int l = 0; l < 4; ++l) { r97[l] = (r107[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r155[l] = (r97[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r97[l] = (r97[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r106[l] * r107[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = (r97[l] != 0.0) ? r107[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r99[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r42[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r57[l] - r97[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r109[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] > r101[l]) || (r101[l] != r101[l])) ? r97[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = sqrt(r97[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r97[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r153[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r106[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r97[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r109[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r57[l] - r108[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r111[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r101[l]) || (r101[l] != r101[l])) ? r108[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = sqrt(r108[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r108[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r97[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r106[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r108[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r111[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r57[l] - r113[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r114[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = ((r113[l] > r101[l]) || (r101[l] != r101[l])) ? r113[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = sqrt(r113[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r113[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r108[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r106[l] * r113[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r113[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r114[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r57[l] - r116[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r117[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = ((r116[l] > r101[l]) || (r101[l] != r101[l])) ? r116[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = sqrt(r116[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r116[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r113[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r106[l] * r116[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r116[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r117[l] * r113[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r57[l] - r119[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r120[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = ((r119[l] > r101[l]) || (r101[l] != r101[l])) ? r119[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = sqrt(r119[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r119[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r116[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r106[l] * r119[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r119[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r120[l] * r116[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r57[l] - r122[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r123[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] > r101[l]) || (r101[l] != r101[l])) ? r122[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = sqrt(r122[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r122[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r119[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r106[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r122[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r123[l] * r119[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r57[l] - r125[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r126[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] > r101[l]) || (r101[l] != r101[l])) ? r125[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = sqrt(r125[l]); }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r125[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r122[l] = (r107[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r106[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r107[l] != 0.0) ? r125[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r126[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] * r62[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] - r128[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r129[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = ((r57[l] > r101[l]) || (r101[l] != r101[l])) ? r57[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r57[l] = sqrt(r57[l]); }
-  for (int l = 0; l < 4; ++l) { r102[l] = (r57[l] <= r102[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r149[l] = (r102[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r102[l] = (r102[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] * r57[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = (r102[l] != 0.0) ? r106[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r129[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r152[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r132[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r133[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r134[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r135[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r113[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r136[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r116[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r137[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] * r119[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r139[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r95[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r140[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r10[l] * r53[l]; }
-  for (int l = 0; l < 4; ++l) { r33[l] = r33[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r18[l] * r33[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r148[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r160[l]; }
-  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r47[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r103[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r10[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r94[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r10[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r103[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r145[l] - r85[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r37[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r18[l] * r13[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r148[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r166[l]; }
-  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r39[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r95[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r155[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r108[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r113[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r116[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r119[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r122[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r154[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r44[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r74[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r103[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r74[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r49[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r37[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r40[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r84[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r37[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r18[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r119[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r98[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r42[l] * r148[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r159[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r84[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r18[l] * r162[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r159[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r21[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r95[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r103[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r49[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r37[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r40[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r18[l] * r37[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r148[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r98[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r10[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r103[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = fabs(r8[l]); }
-  for (int l = 0; l < 4; ++l) { r79[l] = (r162[l] <= r79[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r82[l] = (r79[l] != 0.0) ? r82[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r79[l] = (r79[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r162[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = (r79[l] != 0.0) ? r121[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r79[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r82[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r10[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r8[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r38[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r8[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r52[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r54[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r79[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r48[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r19[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r23[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r54[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r34[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r19[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r4[l] * r121[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r118[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r43[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r23[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r43[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r4[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] + r162[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] + r110[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r8[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r29[l] * r102[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r103[l] * r53[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r10[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r103[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r36[l] = r40[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r36[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r148[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r37[l] = r84[l] * r37[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r37[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] - r122[l]; }
-  for (int l = 0; l < 4; ++l) { r21[l] = r21[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r21[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r94[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r15[l] * r49[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r49[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r38[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r54[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r34[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r54[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r48[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r54[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r4[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r143[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] - r79[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] + r54[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r118[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r42[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r143[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r42[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r54[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r96[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r143[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r43[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r4[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r23[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r92[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = ((r91[l] > r101[l]) || (r101[l] != r101[l])) ? r91[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = sqrt(r91[l]); }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r91[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r54[l] = (r118[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r68[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] != 0.0) ? r91[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r54[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r99[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = ((r54[l] > r101[l]) || (r101[l] != r101[l])) ? r54[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = sqrt(r54[l]); }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r54[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r118[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r68[l] * r54[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] != 0.0) ? r54[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r99[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r109[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r101[l]) || (r101[l] != r101[l])) ? r99[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = sqrt(r99[l]); }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r99[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r91[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r68[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] != 0.0) ? r99[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r109[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r111[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = ((r109[l] > r101[l]) || (r101[l] != r101[l])) ? r109[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = sqrt(r109[l]); }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r109[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r118[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r68[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] != 0.0) ? r109[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r114[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = ((r111[l] > r101[l]) || (r101[l] != r101[l])) ? r111[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = sqrt(r111[l]); }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r111[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r91[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r68[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] != 0.0) ? r111[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r114[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r117[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = ((r114[l] > r101[l]) || (r101[l] != r101[l])) ? r114[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = sqrt(r114[l]); }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r114[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r118[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r68[l] * r114[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] != 0.0) ? r114[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r117[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r120[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = ((r117[l] > r101[l]) || (r101[l] != r101[l])) ? r117[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = sqrt(r117[l]); }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r117[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r91[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r68[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] != 0.0) ? r117[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r120[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r123[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = ((r120[l] > r101[l]) || (r101[l] != r101[l])) ? r120[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = sqrt(r120[l]); }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r120[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r118[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r68[l] * r120[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r118[l] != 0.0) ? r120[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r126[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = ((r123[l] > r101[l]) || (r101[l] != r101[l])) ? r123[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = sqrt(r123[l]); }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r123[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = (r91[l] != 0.0) ? r104[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r68[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = (r91[l] != 0.0) ? r123[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r91[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] * r118[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r126[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = r129[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = ((r43[l] > r101[l]) || (r101[l] != r101[l])) ? r43[l] : r101[l]; }
-  for (int l = 0; l < 4; ++l) { r43[l] = sqrt(r43[l]); }
-  for (int l = 0; l < 4; ++l) { r80[l] = (r43[l] <= r80[l]) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r104[l] = (r80[l] != 0.0) ? r104[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r12[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r11[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r48[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r11[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r103[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r38[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r40[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r103[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r50[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r38[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r22[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r103[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r50[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r38[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r11[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r39[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r53[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r55[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r30[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r103[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r11[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r11[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r103[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r104[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r39[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r41[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] - r19[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r22[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r16[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] - r85[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r55[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r35[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r44[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r54[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r32[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r37[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r12[l] * r26[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r56[l] * r11[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r11[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r59[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r103[l] * r56[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r85[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r39[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r49[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r30[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r11[l] * r56[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r103[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] - r72[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r11[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r21[l] = r103[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] - r21[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r39[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r20[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r32[l] * r56[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r59[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r41[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r56[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r15[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r16[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r10[l] + r78[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r49[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r20[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r108[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r8[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r29[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r56[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r115[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] - r56[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r59[l] * r11[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r24[l] * r11[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r18[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r32[l] * r56[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r59[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r24[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] + r24[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r30[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] - r18[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r78[l] * r0[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r77[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] - r24[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r56[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r37[l] = r37[l] + r24[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r1[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r62[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = 2.0 * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r36[l] - r117[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r69[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r100[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r124[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r61[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r17[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r21[l] = r64[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] - r21[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = tanh(r24[l]); }
+  for (int l = 0; l < 4; ++l) { r24[l] = r67[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] - r24[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r17[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r24[l] = r32[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r21[l] = r24[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r11[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r30[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r94[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r103[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] - r54[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r11[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r103[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] - r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r54[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r34[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r59[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r4[l] + r76[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r54[l] * r19[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r48[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r59[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r104[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r16[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r39[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r94[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r39[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r24[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] - r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r16[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r41[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r4[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r16[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r94[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] + r96[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r39[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r96[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r11[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r39[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r24[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r4[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r13[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r103[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r86[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r11[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r103[l] * r86[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r38[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r43[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r11[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r103[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r11[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r103[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r152[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r45[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r119[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r45[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r152[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r43[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r54[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r58[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r15[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r14[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r58[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r14[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r54[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r11[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r103[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r156[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r45[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r63[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r154[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r101[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r149[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r104[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r152[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r143[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r156[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r154[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r143[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r139[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] - r141[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r95[l] <= r101[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r133[l] = -r149[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r95[l] <= r133[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r166[l] = 2.0 * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = ((r101[l] > r95[l]) || (r95[l] != r95[l])) ? r101[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = sqrt(r101[l]); }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r149[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = ((r139[l] > r99[l]) || (r99[l] != r99[l])) ? r139[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r166[l] / r101[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] / r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r101[l] > r145[l]) || (r145[l] != r145[l])) ? r101[l] : r145[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r141[l] != 0.0) ? r166[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r101[l] = ((r101[l] < r145[l]) || (r145[l] != r145[l])) ? r101[l] : r145[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] != 0.0) ? r101[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] > r95[l]) || (r95[l] != r95[l])) ? r166[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] < r16[l]) || (r16[l] != r16[l])) ? r166[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r166[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r166[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = ((r101[l] > r95[l]) || (r95[l] != r95[l])) ? r101[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = ((r101[l] < r16[l]) || (r16[l] != r16[l])) ? r101[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r27[l] = r101[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r101[l] * r27[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r25[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r93[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r110[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = (r25[l] <= r112[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r114[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r116[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = 2.0 * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r150[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r133[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r150[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r143[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = ((r51[l] > r95[l]) || (r95[l] != r95[l])) ? r51[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = sqrt(r51[l]); }
+  for (int l = 0; l < 4; ++l) { r51[l] = r46[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r51[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r146[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r120[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r6[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r70[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r133[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r70[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r143[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = ((r151[l] > r95[l]) || (r95[l] != r95[l])) ? r151[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = sqrt(r151[l]); }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r42[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r151[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r122[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r70[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r133[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r70[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r143[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = ((r52[l] > r95[l]) || (r95[l] != r95[l])) ? r52[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = sqrt(r52[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r46[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r52[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r16[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r116[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r166[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r188[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r133[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r188[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r143[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] > r95[l]) || (r95[l] != r95[l])) ? r165[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = sqrt(r165[l]); }
+  for (int l = 0; l < 4; ++l) { r165[l] = r114[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = r165[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r171[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r6[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r166[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r188[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r133[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r188[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r143[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = ((r172[l] > r95[l]) || (r95[l] != r95[l])) ? r172[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = sqrt(r172[l]); }
+  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r120[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r172[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r122[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r166[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r70[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r188[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r70[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r143[l] + r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = ((r133[l] > r95[l]) || (r95[l] != r95[l])) ? r133[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = sqrt(r133[l]); }
+  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r114[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r133[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = (r112[l] != 0.0) ? r150[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r70[l] = (r112[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r139[l] = sqrt(r139[l]); }
+  for (int l = 0; l < 4; ++l) { r188[l] = r16[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = ((r139[l] > r134[l]) || (r134[l] != r134[l])) ? r139[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r149[l] / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] - r173[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r143[l] - r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = ((r136[l] > r95[l]) || (r95[l] != r95[l])) ? r136[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = sqrt(r136[l]); }
+  for (int l = 0; l < 4; ++l) { r136[l] = r25[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r188[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r156[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r154[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r167[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r163[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r163[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] > r95[l]) || (r95[l] != r95[l])) ? r102[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = sqrt(r102[l]); }
+  for (int l = 0; l < 4; ++l) { r167[l] = -r173[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r102[l] > r167[l]) || (r167[l] != r167[l])) ? r102[l] : r167[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] < r188[l]) || (r188[l] != r188[l])) ? r153[l] : r188[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r153[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = sqrt(r181[l]); }
+  for (int l = 0; l < 4; ++l) { r181[l] = r177[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r153[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r189[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = -r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] > r167[l]) || (r167[l] != r167[l])) ? r102[l] : r167[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] < r188[l]) || (r188[l] != r188[l])) ? r102[l] : r188[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r102[l] * r102[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r189[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r189[l] = r189[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = sqrt(r189[l]); }
+  for (int l = 0; l < 4; ++l) { r189[l] = r158[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r102[l] * r189[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = sqrt(r143[l]); }
+  for (int l = 0; l < 4; ++l) { r143[l] = r176[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r173[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r174[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r188[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r153[l] * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] - r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r102[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r173[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = fabs(r173[l]); }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r188[l] = fabs(r188[l]); }
+  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] * r188[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = fabs(r102[l]); }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r158[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = fabs(r153[l]); }
+  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r177[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] / r102[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = log(r170[l]); }
+  for (int l = 0; l < 4; ++l) { r170[l] = r163[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r6[l] * r174[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r163[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = 2.0 * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r181[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r189[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r143[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r173[l] * r173[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r167[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r130[l] * r132[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = 1.0 / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r167[l] / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = (r70[l] != 0.0) ? r132[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r132[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r145[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r133[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = (r112[l] != 0.0) ? r146[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r173[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = (r70[l] != 0.0) ? r130[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r130[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r137[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r11[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r104[l] * r34[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r152[l] * r19[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r19[l]; }
+  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r48[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r103[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r11[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r82[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r11[l] * r86[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r103[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r123[l] - r86[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r38[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r14[l] = r14[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r104[l] * r14[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r152[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r58[l]; }
+  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r40[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r137[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r101[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r120[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r114[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0) ? r51[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] * r174[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] / r139[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = (r70[l] != 0.0) ? r118[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r135[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r154[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r45[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r154[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r103[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r50[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r38[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r154[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r41[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r38[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r104[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r118[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r113[l] * r86[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r43[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r63[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r112[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r104[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r63[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r22[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r137[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] - r112[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r103[l] * r75[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r50[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r38[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] - r112[l]; }
+  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r41[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r112[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r104[l] * r38[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r152[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r154[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r113[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r11[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r103[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = fabs(r9[l]); }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r157[l] <= r80[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r83[l] = (r80[l] != 0.0) ? r83[l] : 0.0; }
   for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] == 0.0) ? 1.0 : 0.0; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] != 0.0) ? r68[l] : 0.0; }
-  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r92[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r38[l] = r38[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r38[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r31[l] * r53[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r53[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r73[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r102[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r7[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r55[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r73[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r1[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r22[l] - r158[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = 2.0 * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r67[l] - r30[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r11[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r30[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r124[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r127[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r60[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = r16[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r53[l] = r63[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r53[l]; }
-  for (int l = 0; l < 4; ++l) { r73[l] = tanh(r73[l]); }
-  for (int l = 0; l < 4; ++l) { r73[l] = r66[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r73[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r16[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r33[l] = r84[l] * r33[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r33[l]; }
-  for (int l = 0; l < 4; ++l) { r58[l] = r58[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r58[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r40[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] - r89[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r86[l]; }
-  for (int l = 0; l < 4; ++l) { r14[l] = r14[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r13[l]; }
-  for (int l = 0; l < 4; ++l) { r14[l] = r14[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r14[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r18[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] - r95[l]; }
-  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r44[l]; }
-  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r15[l] = r148[l] + r15[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] * r20[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r19[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] - r19[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r143[l] * r121[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r23[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] - r52[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r29[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] - r78[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r32[l] = r32[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r32[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r143[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r96[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] != 0.0) ? r126[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r80[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r83[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r83[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r11[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r39[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r9[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r53[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r49[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r20[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r126[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] + r92[l]; }
-  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] + r48[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r15[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] - r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r71[l] * r28[l]; }
-  for (int l = 0; l < 4; ++l) { r15[l] = r55[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r15[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r1[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r105[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = 2.0 * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r87[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r11[l] * r6[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r6[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r16[l] * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r63[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = tanh(r127[l]); }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r66[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] - r148[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r25[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r2[l] * r25[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r27[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r1[l] * r27[l]; }
-  for (int l = 0; l < 4; ++l) { r3[l] = r3[l] + r27[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r24[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r55[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r35[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r20[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r4[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] - r157[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r127[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r44[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r24[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r44[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r4[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] - r113[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r30[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r103[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r11[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] * r75[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] - r103[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] * r11[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r41[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r72[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r152[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r38[l] = r54[l] * r38[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r38[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r70[l]; }
+  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r22[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r16[l] * r50[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r50[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r39[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r55[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r35[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r49[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r53[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r4[l] * r53[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r94[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] - r80[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r127[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r43[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r94[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r43[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r98[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r94[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r44[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r4[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r24[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r140[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = -r92[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r95[l] <= r92[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] > r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = sqrt(r92[l]); }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r44[l] > r99[l]) || (r99[l] != r99[l])) ? r44[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r92[l] / r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = -r99[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] / r92[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = -r140[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r99[l] > r140[l]) || (r140[l] != r140[l])) ? r99[l] : r140[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = (r127[l] != 0.0) ? r92[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r140[l]) || (r140[l] != r140[l])) ? r99[l] : r140[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] != 0.0) ? r99[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] > r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] < r16[l]) || (r16[l] != r16[l])) ? r92[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r16[l]) || (r16[l] != r16[l])) ? r99[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r99[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r99[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r110[l] <= r95[l]) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r84[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r116[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = ((r80[l] > r95[l]) || (r95[l] != r95[l])) ? r80[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = sqrt(r80[l]); }
+  for (int l = 0; l < 4; ++l) { r80[l] = r140[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] * r55[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] * r55[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r97[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r35[l] = r6[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r35[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r35[l] * r50[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = ((r50[l] > r95[l]) || (r95[l] != r95[l])) ? r50[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = sqrt(r50[l]); }
+  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r50[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r35[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r122[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r55[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = ((r55[l] > r95[l]) || (r95[l] != r95[l])) ? r55[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = sqrt(r55[l]); }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r55[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r16[l] - r92[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r116[l] = r92[l] + r116[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = sqrt(r99[l]); }
+  for (int l = 0; l < 4; ++l) { r99[l] = r84[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r116[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r116[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r99[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r6[l] = r6[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r6[l] = r92[l] + r6[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r6[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r6[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = sqrt(r99[l]); }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r6[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r6[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r92[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r92[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] > r95[l]) || (r95[l] != r95[l])) ? r122[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = sqrt(r122[l]); }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r84[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r127[l] != 0.0) ? r80[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] == 0.0) ? 1.0 : 0.0; }
+  for (int l = 0; l < 4; ++l) { r44[l] = sqrt(r44[l]); }
+  for (int l = 0; l < 4; ++l) { r84[l] = r16[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = ((r110[l] > r95[l]) || (r95[l] != r95[l])) ? r110[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = sqrt(r110[l]); }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r110[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r84[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] < r84[l]) || (r84[l] != r84[l])) ? r81[l] : r84[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r81[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = sqrt(r110[l]); }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] * r110[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] - r81[l]; }
+  for (int l = 0; l < 4; ++l) { r95[l] = ((r95[l] < r84[l]) || (r84[l] != r84[l])) ? r95[l] : r84[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r95[l] * r95[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r107[l] = sqrt(r84[l]); }
+  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] * r84[l]; }
+  for (int l = 0; l < 4; ++l) { r95[l] = r95[l] * r107[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r95[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = ((r44[l] > r134[l]) || (r134[l] != r134[l])) ? r44[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = 1.0 / r44[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] * r134[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] / r44[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r134[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] != 0.0) ? r147[l] : 0.0; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r93[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] + r80[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r39[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r32[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r74[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r74[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r8[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r56[l] * r0[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r74[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r1[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r23[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = 2.0 * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r68[l] - r31[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r69[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r100[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r124[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r162[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r61[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = r17[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r64[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r168[l]; }
+  for (int l = 0; l < 4; ++l) { r74[l] = tanh(r74[l]); }
+  for (int l = 0; l < 4; ++l) { r74[l] = r67[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r74[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r17[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r34[l] = r54[l] * r34[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r34[l]; }
+  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r59[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r41[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r90[l] = r90[l] * r86[l]; }
+  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r90[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r87[l]; }
+  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] * r14[l]; }
+  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] + r54[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r15[l]; }
+  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] * r83[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r145[l]; }
+  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r137[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r45[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r152[l] + r16[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r20[l] = r20[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] - r20[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r94[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r53[l] = r24[l] * r53[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] - r53[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r33[l] = r33[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r33[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = r43[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r43[l] = r94[l] * r43[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] * r43[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r94[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r98[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r93[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] + r49[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] - r16[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r115[l] * r29[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r56[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r16[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r1[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r106[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = 2.0 * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r88[l] - r47[l]; }
+  for (int l = 0; l < 4; ++l) { r7[l] = r69[l] * r7[l]; }
+  for (int l = 0; l < 4; ++l) { r47[l] = r47[l] - r7[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r61[l] = r61[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r17[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r64[l] = r64[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r61[l] = r61[l] - r64[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = tanh(r124[l]); }
+  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r61[l] = r61[l] - r67[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] * r61[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r2[l] * r26[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r26[l]; }
+  for (int l = 0; l < 4; ++l) { r28[l] = r1[l] * r28[l]; }
+  for (int l = 0; l < 4; ++l) { r3[l] = r3[l] + r28[l]; }
   for (int l = 0; l < 4; ++l) { x_next[12 + l] = r3[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r2[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r5[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r55[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] - r165[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = r130[l] * r28[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] - r55[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r28[l] = r28[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r7[l] - r28[l]; }
-  for (int l = 0; l < 4; ++l) { r7[l] = r2[l] * r7[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r7[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r1[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r64[l] = r64[l] + r146[l]; }
-  for (int l = 0; l < 4; ++l) { x_next[16 + l] = r64[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r2[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r5[l] = r5[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r5[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r130[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r71[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] - r9[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r0[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r45[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] / r26[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r16[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r2[l] = r2[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] + r2[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r1[l] * r56[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r56[l]; }
-  for (int l = 0; l < 4; ++l) { x_next[20 + l] = r72[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = 83.33333333333333; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r72[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = 333.3333333333333; }
-  for (int l = 0; l < 4; ++l) { r100[l] = r56[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r100[l]; }
-  for (int l = 0; l < 4; ++l) { r90[l] = 2.0 * r90[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] - r90[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r11[l] * r93[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r35[l] - r93[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r72[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] + r35[l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r1[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r61[l] = r61[l] + r88[l]; }
-  for (int l = 0; l < 4; ++l) { x_next[24 + l] = r61[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r72[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r56[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r30[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r2[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r5[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r56[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r164[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = r12[l] * r29[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = r29[l] - r56[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = r29[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r29[l] = r29[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r29[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r2[l] * r8[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r8[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r1[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { x_next[16 + l] = r65[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r2[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r5[l] = r5[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r5[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r12[l] * r0[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r115[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] - r10[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] * r162[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] - r0[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] + r12[l]; }
+  for (int l = 0; l < 4; ++l) { r2[l] = r2[l] * r18[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r2[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r1[l] * r57[l]; }
+  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] + r57[l]; }
+  for (int l = 0; l < 4; ++l) { x_next[20 + l] = r73[l]; }
+  for (int l = 0; l < 4; ++l) { r73[l] = 83.33333333333333; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r73[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = 333.3333333333333; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r57[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r117[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = 2.0 * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] - r91[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r69[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r36[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r36[l] = r73[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r89[l] + r36[l]; }
+  for (int l = 0; l < 4; ++l) { r89[l] = r1[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r62[l] = r62[l] + r89[l]; }
+  for (int l = 0; l < 4; ++l) { x_next[24 + l] = r62[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r73[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r57[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r31[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = 2.0 * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r4[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r11[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] - r158[l]; }
-  for (int l = 0; l < 4; ++l) { r67[l] = r72[l] * r67[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r67[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r1[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] + r65[l]; }
-  for (int l = 0; l < 4; ++l) { x_next[28 + l] = r22[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r72[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r56[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r56[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = 2.0 * r75[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r75[l]; }
-  for (int l = 0; l < 4; ++l) { r11[l] = r11[l] * r59[l]; }
-  for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r11[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] * r87[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r72[l]; }
-  for (int l = 0; l < 4; ++l) { r1[l] = r1[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r1[l]; }
-  for (int l = 0; l < 4; ++l) { x_next[32 + l] = r105[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r4[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r69[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r73[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r1[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r66[l]; }
+  for (int l = 0; l < 4; ++l) { x_next[28 + l] = r23[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r73[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r57[l] = r57[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r57[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = 2.0 * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r76[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r69[l]; }
+  for (int l = 0; l < 4; ++l) { r73[l] = r73[l] * r88[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r73[l]; }
+  for (int l = 0; l < 4; ++l) { r1[l] = r1[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r1[l]; }
+  for (int l = 0; l < 4; ++l) { x_next[32 + l] = r106[l]; }
   return 0;
 }
 
