@@ -38,7 +38,8 @@ static void write_header(FILE *out) {
   fputs(",p_x,p_y,p_z,err_mm\n", out);
 }
 
-static double *table;   /* the whole reference, REFERENCE_COLS per row */
+static double *table;     /* the whole reference, REFERENCE_COLS per row */
+static double *p_table;   /* P* per row (MODEL_N each) when the scenario asks for p_star_table */
 
 static int fail(const char *msg, const char *tmp, FILE *out, reference_t *ref, int code) {
   fprintf(stderr, "uwharness: error: %s\n", msg);
@@ -46,6 +47,7 @@ static int fail(const char *msg, const char *tmp, FILE *out, reference_t *ref, i
   if (tmp != NULL) remove(tmp);
   if (ref != NULL) reference_close(ref);
   free(table);
+  free(p_table);
   return code;
 }
 
@@ -102,7 +104,7 @@ int main(int argc, char **argv) {
   static scenario_t sc;
   static reference_t ref;
   char err[HARNESS_ERR], tmp[4096];
-  double t_start, t_loop, diverged_at;
+  double t_start, t_loop, t_table = 0.0, diverged_at;
   long rows;
   int rc;
   log_ctx_t ctx;
@@ -129,19 +131,29 @@ int main(int argc, char **argv) {
     return fail(err, NULL, NULL, &ref, 2);
   }
   write_header(out);
+  if (sc.p_star_table > 0) {
+    t_table = seconds();
+    p_table = malloc((size_t)rows * MODEL_N * sizeof *p_table);
+    if (p_table == NULL) return fail("out of memory for the P* table", tmp, out, NULL, 2);
+    if (loop_p_star_table(table, rows, p_table, err, sizeof err) != 0) return fail(err, tmp, out, NULL, 2);
+    t_table = seconds() - t_table;
+  }
   ctx.out = out;
   ctx.log_every = (long)sc.log_every;
   t_loop = seconds();
-  rc = loop_run(&sc, table, rows, log_row, &ctx, &diverged_at, err, sizeof err);
+  rc = loop_run(&sc, table, p_table, rows, log_row, &ctx, &diverged_at, err, sizeof err);
   if (rc != 0) return fail(err, tmp, out, NULL, 1);
   t_loop = seconds() - t_loop;
   free(table);
-  table = NULL;
+  free(p_table);
+  table = p_table = NULL;
   if (fclose(out) != 0 || rename(tmp, argv[3]) != 0) {
     snprintf(err, sizeof err, "%s: cannot complete the output", argv[3]);
     remove(tmp);
     return fail(err, NULL, NULL, NULL, 2);
   }
-  printf("uwharness: %ld periods, loop %.6f s, total %.6f s\n", rows, t_loop, seconds() - t_start);
+  printf("uwharness: %ld periods, loop %.6f s, total %.6f s", rows, t_loop, seconds() - t_start);
+  if (sc.p_star_table > 0) printf(" (P* table before the loop %.6f s)", t_table);
+  printf("\n");
   return 0;
 }

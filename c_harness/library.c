@@ -59,7 +59,8 @@ long uwh_abi(long *scenario_size, long *summary_size, long *reference_cols, long
 }
 
 /* One closed loop over reference[rows][REFERENCE_COLS] (row k at k * control_period) with scenario
- * *sc; errors count from t >= settle (s). work: `rows` doubles of scratch. Returns 0 when the run
+ * *sc; errors count from t >= settle (s). work: `rows` * (1 + MODEL_N) doubles of scratch (the errors,
+ * then the P* table when sc->p_star_table). Returns 0 when the run
  * was made (finite or not, see out->finite), 2 on bad input (message in err). */
 int uwh_run(const double *reference, long rows, const scenario_t *sc, double settle, double *work,
             uwh_summary_t *out, char *err, long errlen) {
@@ -77,7 +78,9 @@ int uwh_run(const double *reference, long rows, const scenario_t *sc, double set
   c.errors = work;
   c.max_abs_u = 0.0;
   c.count = c.saturated = c.periods = 0;
-  rc = loop_run(sc, reference, rows, collect, &c, &diverged_at, err, (size_t)errlen);
+  if (sc->p_star_table > 0 && loop_p_star_table(reference, rows, work + rows, err, (size_t)errlen) != 0) return 2;
+  rc = loop_run(sc, reference, sc->p_star_table > 0 ? work + rows : NULL, rows, collect, &c, &diverged_at, err,
+                (size_t)errlen);
   qsort(work, (size_t)c.count, sizeof *work, by_value);
   out->max_mm = c.count > 0 ? work[c.count - 1] : NAN;
   out->median_mm = c.count == 0 ? NAN : c.count % 2 ? work[c.count / 2]

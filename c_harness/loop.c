@@ -1,6 +1,7 @@
 /* Per control period k (t_k = k Ts, one reference row each): sample the plant (measure), apply the
  * sensor faults, run controller_step, log the row, then advance the plant plant_substeps integrator
- * steps with the voltage held (plant_step_unloaded while the payload is 0) (after the late part of the previous command under jitter); k_v and M_fr
+ * steps with the voltage held (plant_step_unloaded while the payload is 0) (after the late part of the previous
+ * command under jitter); with a P* table, controller_law with the row's P* instead of controller_step; k_v and M_fr
  * are scaled from the first period with t_k >= friction_step_time. codegen/simulation/closed_loop.py
  * does the same with the same CasADi functions, in the same order. */
 #include "loop.h"
@@ -22,6 +23,28 @@ int loop_check_arm(const scenario_t *sc, const char *where, char *err, size_t er
   return -1;
 }
 
+int loop_p_star_table(const double *table, long rows, double *p_table, char *err, size_t errlen) {
+#ifdef HARNESS_ST_CONTROLLER
+  (void)table;
+  (void)rows;
+  (void)p_table;
+  snprintf(err, errlen, "p_star_table = 1: the PLC harness runs the ST controller_step only; set p_star_table = 0");
+  return -1;
+#else
+  real_t w[MODEL_REFERENCE_LOAD_WORK_SIZE], row_r[REFERENCE_COLS], p[N];
+  long k;
+  int i;
+  (void)err;
+  (void)errlen;
+  for (k = 0; k < rows; k++) {
+    for (i = 0; i < REFERENCE_COLS; i++) row_r[i] = (real_t)table[k * REFERENCE_COLS + i];
+    model_reference_load(row_r + 1, row_r + 1 + N, row_r + 1 + 2 * N, p, w);
+    for (i = 0; i < N; i++) p_table[k * N + i] = (double)p[i];
+  }
+  return 0;
+#endif
+}
+
 /* plant_step, or plant_step_unloaded (no gripper Jacobian) while no payload is held */
 static void advance(const real_t *x, const real_t *u, const real_t *scale, const real_t *dt, const real_t *payload,
                     real_t *x_next, real_t *w) {
@@ -31,8 +54,8 @@ static void advance(const real_t *x, const real_t *u, const real_t *scale, const
     model_plant_step_unloaded(x, u, scale, dt, x_next, w);
 }
 
-int loop_run(const scenario_t *sc, const double *table, long rows, loop_row_fn on_row, void *ctx,
-             double *diverged_at, char *err, size_t errlen) {
+int loop_run(const scenario_t *sc, const double *table, const double *p_table, long rows, loop_row_fn on_row,
+             void *ctx, double *diverged_at, char *err, size_t errlen) {
   real_t w_ctrl[MODEL_CONTROLLER_WORK_SIZE], w_plant[MODEL_PLANT_WORK_SIZE], w_grip[MODEL_GRIPPER_WORK_SIZE];
   real_t w_meas[MODEL_MEASURE_WORK_SIZE];
   double log[LOOP_COLS];
@@ -79,8 +102,15 @@ int loop_run(const scenario_t *sc, const double *table, long rows, loop_row_fn o
     memcpy(held_q, q, sizeof q);
     memcpy(held_x2, x2, sizeof x2);
     memcpy(held_cur, cur, sizeof cur);
-    model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, &u_limit, u, state_next, p_star, p_hat,
-                          w_ctrl);
+#ifndef HARNESS_ST_CONTROLLER
+    if (p_table != NULL) {
+      real_t w_law[MODEL_LAW_WORK_SIZE];
+      for (i = 0; i < N; i++) p_star[i] = (real_t)p_table[k * N + i];
+      model_controller_law(q, x2, cur, q_d, qd_d, qdd_d, p_star, state, mode, &u_limit, u, state_next, p_hat, w_law);
+    } else
+#endif
+      model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, &u_limit, u, state_next, p_star, p_hat,
+                            w_ctrl);
     memcpy(state, state_next, sizeof state);
     model_gripper(q_true, p, w_grip);
     for (i = 0; i < 3; i++) e2 = e2 + ((double)p[i] - p_d[i]) * ((double)p[i] - p_d[i]);

@@ -18,10 +18,16 @@ typedef int (*loop_row_fn)(void *ctx, long k, const double *row);
 /* Refuse a scenario made for another arm file: 0, or -1 with a message naming `where`. */
 int loop_check_arm(const scenario_t *sc, const char *where, char *err, size_t errlen);
 
-/* Runs `rows` periods over `table` (REFERENCE_COLS doubles per row, row k at k * control_period).
- * Returns 0 when every period completed, 1 when a logged value was not finite (message in err,
- * *diverged_at = its time in s), or the callback's non-zero code. */
-int loop_run(const scenario_t *sc, const double *table, long rows, loop_row_fn on_row, void *ctx,
-             double *diverged_at, char *err, size_t errlen);
+/* The load P* of every reference row (reference_load of q_d, qd_d, qdd_d): p_table[k * MODEL_N + i],
+ * `rows` * MODEL_N doubles, made before the loop when the scenario asks for p_star_table. 0, or -1
+ * with a message (the PLC harness has only controller_step). */
+int loop_p_star_table(const double *table, long rows, double *p_table, char *err, size_t errlen);
+
+/* Runs `rows` periods over `table` (REFERENCE_COLS doubles per row, row k at k * control_period);
+ * with p_table (from loop_p_star_table; NULL: none) each period calls controller_law with the row's
+ * P*, else controller_step computes it. Returns 0 when every period completed, 1 when a logged value
+ * was not finite (message in err, *diverged_at = its time in s), or the callback's non-zero code. */
+int loop_run(const scenario_t *sc, const double *table, const double *p_table, long rows, loop_row_fn on_row,
+             void *ctx, double *diverged_at, char *err, size_t errlen);
 
 #endif

@@ -97,6 +97,7 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
       {"stuck_periods", 0, 1, &s->stuck_periods, 0, 1e12},
       {"jitter", 0, 1, &s->jitter, 0, 1},
       {"log_every", 0, 1, &s->log_every, 1, 1e12},
+      {"p_star_table", 0, 1, &s->p_star_table, 0, 1},
   };
   enum { NKEYS = sizeof keys / sizeof keys[0] };
   int seen[NKEYS] = {0};
@@ -169,8 +170,10 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   }
   s->plant_substeps = (int)substeps;
   if (substeps != (double)s->plant_substeps || s->encoder_counts != floor(s->encoder_counts) ||
-      s->stuck_periods != floor(s->stuck_periods) || s->log_every != floor(s->log_every)) {
-    snprintf(err, errlen, "%s: plant_substeps, encoder_counts, stuck_periods and log_every must be integers", path);
+      s->stuck_periods != floor(s->stuck_periods) || s->log_every != floor(s->log_every) ||
+      s->p_star_table != floor(s->p_star_table)) {
+    snprintf(err, errlen, "%s: plant_substeps, encoder_counts, stuck_periods, log_every and p_star_table must be "
+             "integers", path);
     return -1;
   }
   return 0;

@@ -34,6 +34,8 @@ typedef struct {
   double stuck_periods;         /* control periods, 0: never */
   double jitter;                /* command delay, fraction of a period (uniform 0..jitter) */
   double log_every;             /* write every k-th period to the output (1: all) */
+  double p_star_table;          /* 1: P* of every reference row from a table made before the loop
+                                   (reference_load), controller_law each period; 0: controller_step */
 } scenario_t;
 
 typedef struct {

@@ -33,7 +33,7 @@ def _scenario_type(n: int):
                    (name, ctypes.c_double) for name in (
                        "seed", "noise_x2", "noise_current", "encoder_counts", "payload_mass", "payload_time",
                        "friction_step2_time", "friction_step2_scale", "voltage_limit", "stuck_start",
-                       "stuck_periods", "jitter", "log_every")]
+                       "stuck_periods", "jitter", "log_every", "p_star_table")]
     return Scenario
 
 
@@ -65,8 +65,9 @@ class Library:
             setattr(sc, name, float(value))
         sc.voltage_limit = voltage_limit(c, faults)
         sc.log_every = 1.0
+        sc.p_star_table = 1.0 if c.load_from == "table" else 0.0
         reference = np.ascontiguousarray(reference, dtype=np.float64)
-        work = np.empty(len(reference))
+        work = np.empty(len(reference) * (1 + self.n))
         out, err = Summary(), ctypes.create_string_buffer(ERR_LEN)
         rc = self.dll.uwh_run(reference.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), len(reference),
                               ctypes.byref(sc), setup.scenario.settle,

@@ -22,8 +22,12 @@ class Controller:
     k_d: float                # V s/rad
     pid_angle: str            # "output" (q) or "motor" (i_p q): the angle the PID acts on
     voltage_limit: float      # V, |u| clamp; math.inf for none
-    load_from: str            # "reference" (q_d, qd_d, qdd_d) or "measured" (q, x2/i_p, qdd_d)
+    load_from: str            # P*: "reference" (q_d, qd_d, qdd_d), "measured" (q, x2/i_p, qdd_d), or
+                              # "table": the reference's, from a table made before the run (controller_law)
 
+
+# where the controller's load P* comes from (model.drives.controller_step, controller_law)
+LOAD_FROM = ("reference", "measured", "table")
 
 # the plant's integrators (model.plant.TABLEAUS; *_frozen: mass matrix once per step)
 PLANT_INTEGRATORS = ("rk4", "rk3", "heun", "ralston", "rk4_frozen", "rk3_frozen", "heun_frozen")
@@ -73,7 +77,7 @@ def read_controller(t: Table) -> Controller:
         pid_angle=t.string("pid_angle", "output", choices=("output", "motor")),
         voltage_limit=t.number("voltage_limit", math.inf, lo=0.0, lo_open=True, unit="V")
         if t.has("voltage_limit") else math.inf,
-        load_from=t.string("load_from", "reference", choices=("reference", "measured")),
+        load_from=t.string("load_from", "reference", choices=LOAD_FROM),
     )
     t.done()
     if c.tau_filter < c.control_period:

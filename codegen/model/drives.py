@@ -146,8 +146,9 @@ def _controller_symbols(n: int):
 
 def controller_step(arm: Arm, c: Controller) -> ca.Function:
     """One control period: measurements + references + state + mode -> voltages, next state.
-    The load P* is computed online: from the reference (``load_from = "reference"``) or from the
-    measured q, x2 (``"measured"``); ``controller_law`` takes it from a table instead."""
+    The load P* is computed online: from the reference (``load_from = "reference"``, and
+    ``"table"``, whose harness calls ``controller_law`` with the same P* from a table made ahead) or
+    from the measured q, x2 (``"measured"``)."""
     (q, x2, current, q_d, qd_d, qdd_d), state, mode, u_limit = _controller_symbols(arm.n)
     if c.load_from == "measured":
         p_star = reference_load(arm, q, x2 * (1.0 / drive_param(arm, "i_p")), qdd_d)

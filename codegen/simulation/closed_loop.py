@@ -1,7 +1,8 @@
 """The closed loop in Python: the reference the C harness is checked against.
 
-Per control period k (t_k = k Ts): sample the plant (q, x2 = i_p qd, I), run ``controller_step``,
-log the row, then advance the plant ``plant_substeps`` integrator steps with the voltage held (the
+Per control period k (t_k = k Ts): sample the plant (q, x2 = i_p qd, I), run ``controller_step``
+(with ``load_from = "table"``: ``controller_law`` with row k's P* from a table that
+``reference_load`` made before the loop), log the row, then advance the plant ``plant_substeps`` integrator steps with the voltage held (the
 plant without payload terms while the payload is zero). The
 friction step multiplies k_v and M_fr from the first period with t_k >= friction_step_time.
 The plant starts at rest on the reference's first point, with the current that holds it there;
@@ -17,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ..description.settings import Controller, Setup
-from ..model.drives import MODES, controller_step
+from ..model.drives import MODES, controller_law, controller_step, reference_load_function
 from ..model.dynamics import gripper_position
 from ..model.plant import holding_current, measure, plant_step
 from .faults import NONE, Faults, Rng, quantize
@@ -75,12 +76,21 @@ class LoopFunctions:
     plant: ca.Function
     gripper: ca.Function
     plant_unloaded: ca.Function     # plant without the payload terms, used while the payload is 0
+    law: ca.Function | None = None             # controller_law and reference_load: load_from = "table"
+    reference_load: ca.Function | None = None
 
     @staticmethod
     def of(setup: Setup) -> "LoopFunctions":
-        arm = setup.arm
-        return LoopFunctions(measure(arm), controller_step(arm, setup.controller), plant_step(arm, setup.scenario),
-                             gripper_position(arm), plant_step(arm, setup.scenario, with_payload=False))
+        arm, c = setup.arm, setup.controller
+        table = (controller_law(arm, c), reference_load_function(arm)) if c.load_from == "table" else (None, None)
+        return LoopFunctions(measure(arm), controller_step(arm, c), plant_step(arm, setup.scenario),
+                             gripper_position(arm), plant_step(arm, setup.scenario, with_payload=False), *table)
+
+
+def p_star_table(fns: LoopFunctions, ref: Reference) -> np.ndarray:
+    """P* (N m at the rotor) of every reference row, one row each, as the C harness makes it."""
+    load = Buffered(fns.reference_load)
+    return np.array([load(ref.q[k], ref.qd[k], ref.qdd[k])[0].copy() for k in range(len(ref.t))])
 
 
 def initial_plant_state(setup: Setup, ref: Reference) -> np.ndarray:
@@ -99,9 +109,12 @@ def voltage_limit(c: Controller, faults: Faults) -> float:
 def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None = None,
              recorder=None, faults: Faults = NONE) -> np.ndarray:
     """Closed loop over the whole reference; returns the log, one row per control period.
-    ``recorder(k, inputs, outputs)``, if given, sees every controller_step call."""
+    ``recorder(k, inputs, outputs)``, if given, sees every controller_step call (controller_law
+    with a P* table)."""
     fns = fns or LoopFunctions.of(setup)
     sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
+    table = p_star_table(fns, ref) if fns.law is not None else None
+    law = Buffered(fns.law) if table is not None else None
     loaded, unloaded, gripper = Buffered(fns.plant), Buffered(fns.plant_unloaded), Buffered(fns.gripper)
 
     def plant(x, u, scale, dt, payload):
@@ -127,10 +140,15 @@ def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None =
         if f.stuck_periods > 0 and held is not None and f.stuck_start <= t < f.stuck_start + f.stuck_periods * ts:
             q, x2, current = held
         held = (q, x2, current)
-        inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit)
-        u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
+        if table is None:
+            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit)
+            u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
+        else:
+            p_star = table[k]
+            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], p_star, state, mode, u_limit)
+            u, state, p_hat = (v.copy() for v in law(*inputs))
         if recorder is not None:
-            recorder(k, inputs, (u, state, p_star, p_hat))
+            recorder(k, inputs, (u, state, p_star, p_hat) if table is None else (u, state, p_hat))
         p = gripper(q_true)[0]
         d = p - ref.p[k]
         err = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) * 1e3   # the C harness's order

@@ -58,6 +58,7 @@ def scenario_text(setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE)
         f"friction_step_scale = {sc.friction_step_scale!r}",
         f"mode = {_fmt(run.mode)}",
         f"initial_state = {_fmt(x0)}",
+        *(["p_star_table = 1"] if c.load_from == "table" else []),
         *fault_lines,
     ]) + "\n"
 
