@@ -1,20 +1,15 @@
 """Fluid terms against closed forms, identities of the full underwater model, finiteness."""
 import copy
-import ctypes
 import math
-import subprocess
 
 import numpy as np
 import pytest
 
 import codegen
 from codegen.description.reader import arm_from_dict
-from codegen.export.c_emitter import c_function
-from codegen.export.ir import kernel
 from codegen.model.fluid import threshold_speed
-from codegen.tools import SINGLE_C_FLAGS, STRICT_C_FLAGS
-from codegen.perf.drag_accuracy import (CASES, link_constants, moment_function, random_state, reference_moments,
-                                        wrench_error)
+from codegen.perf.drag_accuracy import (CASES, float_c_moments, link_constants, moment_function, random_state,
+                                        reference_moments, wrench_error)
 
 from arms import default_dict
 
@@ -92,35 +87,12 @@ def test_closed_form_drag_against_converged_integral(case):
     assert worst <= DRAG_REL_TOL, f"{case}: closed-form drag wrench off by {worst:.2e} (relative) > {DRAG_REL_TOL:.0e}"
 
 
-def float_moments(tmp_path, f):
-    """The float C the emitter writes for the moment function, compiled strictly, as a callable."""
-    body = c_function(kernel(f), "float")
-    src = tmp_path / "moments.c"
-    src.write_text("#include <math.h>\nvoid moments(const float *i0, const float *i1, const float *i2, "
-                   "const float *i3, float *o0);\n"
-                   "void moments(const float *i0, const float *i1, const float *i2, const float *i3, float *o0) {\n"
-                   + "".join(f"  float {name};\n" for name in body["locals"])
-                   + "".join(f"  {line}\n" for line in body["body"] + body["stores"]) + "}\n")
-    lib = tmp_path / "moments.so"
-    cmd = ["gcc", *STRICT_C_FLAGS, *SINGLE_C_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(lib), str(src), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    assert proc.returncode == 0 and not proc.stderr.strip(), proc.stderr
-    dll = ctypes.CDLL(str(lib))
-
-    def call(*scalars):
-        args = [(ctypes.c_float * 1)(x) for x in scalars]
-        out = (ctypes.c_float * 3)()
-        dll.moments(*args, out)
-        return np.array(out[:], dtype=float)
-    return call
-
-
 def test_closed_form_drag_in_single_precision(tmp_path):
     """The generated float C of the closed form stays accurate in single precision in every case,
     including the rotations where its two formulas meet (the antiderivatives alone lose digits like
     eps / (l|b|/|u|)^2 there)."""
     length, v_switch, c_lin, c_quad = link_constants()
-    moments = float_moments(tmp_path, moment_function("closed_form", length, v_switch, c_lin, c_quad))
+    moments = float_c_moments(moment_function("closed_form", length, v_switch, c_lin, c_quad), tmp_path)
     worst = {}
     for case in CASES:
         rng = np.random.default_rng(10 + CASES.index(case))

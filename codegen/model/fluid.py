@@ -97,8 +97,8 @@ def closed_form_moments(uu, ub, bb, uw, length: float, v_switch: float, c_lin: f
     transverse velocity turns and changes along the link): ``antiderivative_moments`` (exact, but
     it differences antiderivatives of size |u| to get results of size l|b|, losing digits like
     eps / rho^2) above ``NEAR_RATIO``, and ``split_gauss_moments`` (Gauss-Legendre on the smooth
-    pieces, error of order (rho / 4)^6) below it. At ``NEAR_RATIO`` = 0.2 both stay within ~1e-6
-    in single precision and ~1e-8 in double."""
+    pieces, error of order (rho / 4)^4 with two points) below it. At ``NEAR_RATIO`` = 0.07 both stay
+    within a few 1e-6 in single precision and 4e-7 in double (bench/drag_accuracy.py)."""
     sa, sb = switch_interval(uu, ub, bb, length, v_switch)
     far = antiderivative_moments(uu, ub, bb, uw, length, v_switch, c_quad)
     near = split_gauss_moments(uu, ub, bb, sa, sb, length, c_quad)
@@ -183,12 +183,14 @@ def antiderivative_moments(uu, ub, bb, uw, length: float, v_switch: float, c_qua
     return tuple(out)
 
 
-# Below l|b| = NEAR_RATIO |u| the antiderivatives' rounding (~eps / NEAR_RATIO^2: 1.5e-6 in single
-# precision) gives way to Gauss-Legendre with GAUSS_POINTS per piece (~(NEAR_RATIO / 4)^6 ... 1e-8);
+# Below l|b| = NEAR_RATIO |u| the antiderivatives' rounding (measured: up to 2e-6 at 0.07 in single
+# precision, 1e-4 at 0.01) gives way to Gauss-Legendre with GAUSS_POINTS per piece (3.5e-7 at 0.07 in
+# double). Three points at 0.2 were more accurate in double (5e-9) but took 450 B more of M4F flash
+# (the float controller_step at 8488 B, over its 8 KiB budget) and 5 % more time;
 # TINY_RATE (1/s), TINY_SPEED_SQ (m^2/s^2) and TINY_ROOT (m/s^2) keep 0/0 out, and every intermediate finite in
 # single precision (1 / TINY_RATE^3 < 3.4e38).
-NEAR_RATIO = 0.2
-GAUSS_POINTS = 3
+NEAR_RATIO = 0.07
+GAUSS_POINTS = 2
 TINY_RATE = 1e-12
 TINY_SPEED_SQ = 1e-20
 TINY_ROOT = 1e-20

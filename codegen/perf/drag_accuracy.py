@@ -11,13 +11,21 @@ rotation at the switch speed.
 """
 from __future__ import annotations
 
+import ctypes
+import subprocess
+import tempfile
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
 from ..description.load import default_arm
+from ..export.c_emitter import c_function
+from ..export.ir import kernel
 from ..export.opcount import op_counts
 from ..model import fluid as fl
+from ..tools import SINGLE_C_FLAGS, STRICT_C_FLAGS
 
 CASES = ("generic", "zero_crossing", "tiny_rotation", "moderate_rotation", "huge_rotation", "near_switch",
          "tiny_rotation_at_switch")
@@ -53,6 +61,30 @@ def moment_function(method: str, length, v_switch, c_lin, c_quad, slices: int = 
     else:
         out = fl.slice_moments(uu, ub, bb, length, slices, v_switch, c_lin, c_quad)
     return ca.Function(f"drag_{method}_{slices}", [uu, ub, bb, uw], [ca.vertcat(*out)], {"cse": True})
+
+
+def float_c_moments(f: ca.Function, folder: Path):
+    """The single-precision C the emitter writes for a moment function, compiled under the strict
+    flags into ``folder`` and loaded back: a callable (uu, ub, bb, uw) -> A_0..A_2 (as doubles)."""
+    body = c_function(kernel(f), "float")
+    signature = "void moments(const float *i0, const float *i1, const float *i2, const float *i3, float *o0)"
+    src = Path(folder) / "moments.c"
+    src.write_text(f"#include <math.h>\n{signature};\n{signature} {{\n"
+                   + "".join(f"  float {name};\n" for name in body["locals"])
+                   + "".join(f"  (void){name};\n" for name in body["unused"])
+                   + "".join(f"  {line}\n" for line in body["body"] + body["stores"]) + "}\n")
+    lib = Path(folder) / "moments.so"
+    cmd = ["gcc", *STRICT_C_FLAGS, *SINGLE_C_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(lib), str(src), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or proc.stderr.strip():
+        raise RuntimeError(f"{' '.join(cmd)}\n{proc.stderr}")
+    dll = ctypes.CDLL(str(lib))
+
+    def call(*scalars):
+        out = (ctypes.c_float * 3)()
+        dll.moments(*((ctypes.c_float * 1)(x) for x in scalars), out)
+        return np.array(out[:], dtype=float)
+    return call
 
 
 def random_state(rng, case: str, length: float, v_switch: float, axis=np.array([0.0, 0.0, 1.0])):
@@ -112,19 +144,27 @@ def per_link_ops(method: str, slices: int = 10) -> dict:
 
 
 def accuracy_table(samples_per_case: int = 300, seed: int = 0) -> list[dict]:
-    """One row per method: max and median relative wrench error over every case, and per-link ops."""
+    """One row per method: max and median relative wrench error over every case in double (CasADi)
+    and the max in single precision (the emitted float C), and per-link ops."""
     length, v_switch, c_lin, c_quad = link_constants()
     methods = [("closed_form", 0), ("slices", 10), ("slices", 40), ("slices", 200)]
     fns = {m: moment_function(m[0], length, v_switch, c_lin, c_quad, m[1]) for m in methods}
     errors = {m: {c: [] for c in CASES} for m in methods}
+    float_errors = {m: [] for m in methods}
     rng = np.random.default_rng(seed)
-    for case in CASES:
-        for _ in range(samples_per_case):
-            u, b, w = random_state(rng, case, length, v_switch)
-            ref = reference_moments(u, b, length, v_switch, c_lin, c_quad)
-            for m, f in fns.items():
-                a = np.array(f(u @ u, u @ b, b @ b, u @ w)).ravel()
-                errors[m][case].append(wrench_error(a, ref, u, b))
+    with tempfile.TemporaryDirectory() as tmp:
+        floats = {}
+        for m, f in fns.items():
+            (Path(tmp) / f.name()).mkdir()
+            floats[m] = float_c_moments(f, Path(tmp) / f.name())
+        for case in CASES:
+            for _ in range(samples_per_case):
+                u, b, w = random_state(rng, case, length, v_switch)
+                ref = reference_moments(u, b, length, v_switch, c_lin, c_quad)
+                args = (u @ u, u @ b, b @ b, u @ w)
+                for m, f in fns.items():
+                    errors[m][case].append(wrench_error(np.array(f(*args)).ravel(), ref, u, b))
+                    float_errors[m].append(wrench_error(floats[m](*args), ref, u, b))
     rows = []
     for m in methods:
         every = np.concatenate([errors[m][c] for c in CASES])
@@ -132,5 +172,6 @@ def accuracy_table(samples_per_case: int = 300, seed: int = 0) -> list[dict]:
         rows.append({"method": m[0] if m[0] == "closed_form" else f"slices N={m[1]}",
                      "max_rel_error": float(every.max()), "median_rel_error": float(np.median(every)),
                      "worst_case": max(CASES, key=lambda c: max(errors[m][c])),
+                     "max_rel_error_float": float(max(float_errors[m])),
                      "sqrt": ops["sqrt"], "log": ops["log"], "ops": ops["total"]})
     return rows

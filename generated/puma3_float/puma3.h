@@ -82,7 +82,7 @@ typedef casadi_real puma3_real;
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] tau     [3] N m | N: joint torques (revolute) | forces (prismatic)
- * cost: 1014 CasADi instructions; 107 float locals; per call 1 lane(s)
+ * cost: 955 CasADi instructions; 103 float locals; per call 1 lane(s)
  */
 #define PUMA3_RNEA_WORK_SIZE 1
 #define PUMA3_RNEA_LANES 1
@@ -156,7 +156,7 @@ int puma3_mass_matrix_eval(
  *   arg[5] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] h       [3] N m | N: bias torques / forces
- * cost: 1007 CasADi instructions; 107 float locals; per call 1 lane(s)
+ * cost: 948 CasADi instructions; 103 float locals; per call 1 lane(s)
  */
 #define PUMA3_BIAS_WORK_SIZE 1
 #define PUMA3_BIAS_LANES 1
@@ -193,7 +193,7 @@ int puma3_bias_eval(
  *   arg[6] a0      [3] m/s^2: base linear acceleration (true, without gravity), frame 0
  * outputs:
  *   res[0] qdd     [3] rad/s^2 | m/s^2: joint accelerations
- * cost: 1220 CasADi instructions; 131 float locals; per call 1 lane(s)
+ * cost: 1161 CasADi instructions; 127 float locals; per call 1 lane(s)
  */
 #define PUMA3_FORWARD_DYNAMICS_WORK_SIZE 1
 #define PUMA3_FORWARD_DYNAMICS_LANES 1
@@ -258,7 +258,7 @@ int puma3_gripper_eval(
  *   res[1] state_next [9] -: controller state for the next period (same layout)
  *   res[2] P_star  [3] N m: computed load at the rotor, P / i_p
  *   res[3] P_hat   [3] N m: observed residual load at the rotor, -J d_hat
- * cost: 1026 CasADi instructions; 115 float locals; per call 1 lane(s)
+ * cost: 973 CasADi instructions; 112 float locals; per call 1 lane(s)
  */
 #define PUMA3_CONTROLLER_STEP_WORK_SIZE 1
 #define PUMA3_CONTROLLER_STEP_LANES 1
@@ -357,7 +357,7 @@ int puma3_controller_law_eval(
  *   arg[2] qdd_d   [3] rad/s^2 | m/s^2: reference joint accelerations
  * outputs:
  *   res[0] P_star  [3] N m: computed load at the rotor, P / i_p
- * cost: 793 CasADi instructions; 98 float locals; per call 1 lane(s)
+ * cost: 740 CasADi instructions; 94 float locals; per call 1 lane(s)
  */
 #define PUMA3_REFERENCE_LOAD_WORK_SIZE 1
 #define PUMA3_REFERENCE_LOAD_LANES 1
@@ -497,7 +497,7 @@ int puma3_pid_eval(
  *   arg[4] payload [1] kg: point mass held at the gripper point (0: none)
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 3937 CasADi instructions; 212 float locals; per call 1 lane(s)
+ * cost: 3784 CasADi instructions; 205 float locals; per call 1 lane(s)
  */
 #define PUMA3_PLANT_STEP_WORK_SIZE 1
 #define PUMA3_PLANT_STEP_LANES 1
@@ -529,7 +529,7 @@ int puma3_plant_step_eval(
  *   arg[3] dt      [1] s: step
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 2998 CasADi instructions; 193 float locals; per call 1 lane(s)
+ * cost: 2845 CasADi instructions; 186 float locals; per call 1 lane(s)
  */
 #define PUMA3_PLANT_STEP_UNLOADED_WORK_SIZE 1
 #define PUMA3_PLANT_STEP_UNLOADED_LANES 1
@@ -559,7 +559,7 @@ int puma3_plant_step_unloaded_eval(
  *   arg[3] dt      [4] s: per lane: step
  * outputs:
  *   res[0] x_next  [4x9 (column-major)] -: plant states after dt, one row per lane
- * cost: 2998 CasADi instructions; 772 float locals; per call 4 lane(s)
+ * cost: 2845 CasADi instructions; 744 float locals; per call 4 lane(s)
  */
 #define PUMA3_PLANT_STEP_BATCH_WORK_SIZE 1
 #define PUMA3_PLANT_STEP_BATCH_LANES 4

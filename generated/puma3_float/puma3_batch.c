@@ -204,13 +204,6 @@ int puma3_plant_step_batch_eval(
   casadi_real r183[4];
   casadi_real r184[4];
   casadi_real r185[4];
-  casadi_real r186[4];
-  casadi_real r187[4];
-  casadi_real r188[4];
-  casadi_real r189[4];
-  casadi_real r190[4];
-  casadi_real r191[4];
-  casadi_real r192[4];
   (void)w;
   for (int l = 0; l < 4; ++l) { r0[l] = x[0 + l]; }
   for (int l = 0; l < 4; ++l) { r1[l] = dt[0 + l]; }
@@ -573,12 +566,12 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r103[l] = r93[l] * r103[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = 0.18645124000000002f; }
   for (int l = 0; l < 4; ++l) { r111[l] = r110[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = 0.04000000000000001f; }
+  for (int l = 0; l < 4; ++l) { r112[l] = 0.004900000000000001f; }
   for (int l = 0; l < 4; ++l) { r113[l] = r112[l] * r101[l]; }
   for (int l = 0; l < 4; ++l) { r113[l] = (r111[l] <= r113[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r114[l] = 18.296666666666674f; }
+  for (int l = 0; l < 4; ++l) { r114[l] = 32.934000000000005f; }
   for (int l = 0; l < 4; ++l) { r115[l] = r114[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = 0.1127016653792583f; }
+  for (int l = 0; l < 4; ++l) { r116[l] = 0.21132486540518713f; }
   for (int l = 0; l < 4; ++l) { r117[l] = r116[l] * r108[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = 2.0f * r105[l]; }
   for (int l = 0; l < 4; ++l) { r118[l] = r117[l] * r100[l]; }
@@ -590,198 +583,170 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r118[l] = r115[l] * r118[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r118[l] * r117[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r119[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = 29.27466666666667f; }
+  for (int l = 0; l < 4; ++l) { r120[l] = 0.7886751345948129f; }
   for (int l = 0; l < 4; ++l) { r121[l] = r120[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r6[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r122[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r105[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r122[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r101[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = ((r123[l] > r95[l]) || (r95[l] != r95[l])) ? r123[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = sqrtf(r123[l]); }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r121[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r123[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = 0.8872983346207417f; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r122[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r121[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r105[l] + r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r121[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r101[l] + r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] > r95[l]) || (r95[l] != r95[l])) ? r122[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = sqrtf(r122[l]); }
+  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r115[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r122[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r16[l] - r106[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r114[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r116[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r106[l] + r124[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r124[l] * r100[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r105[l] + r125[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r124[l] * r125[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r101[l] + r125[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] > r95[l]) || (r95[l] != r95[l])) ? r125[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = sqrtf(r125[l]); }
-  for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r115[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r125[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r123[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r125[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r126[l] * r124[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r16[l] - r106[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r114[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r116[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r106[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r127[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r105[l] + r128[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r127[l] * r128[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r101[l] + r128[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = ((r128[l] > r95[l]) || (r95[l] != r95[l])) ? r128[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = sqrtf(r128[l]); }
-  for (int l = 0; l < 4; ++l) { r128[l] = r126[l] * r128[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r128[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r129[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r120[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r6[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r106[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r130[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r130[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r101[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = sqrtf(r131[l]); }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r127[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r131[l] * r130[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r122[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r106[l] + r124[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r124[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r124[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r120[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r106[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r121[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r121[l] * r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r101[l] + r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] > r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = sqrtf(r105[l]); }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r126[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r105[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r123[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r105[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = (r113[l] != 0.0f) ? r117[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r113[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r130[l] = 65.86800000000001f; }
-  for (int l = 0; l < 4; ++l) { r132[l] = 0.25f; }
+  for (int l = 0; l < 4; ++l) { r121[l] = (r113[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r124[l] = 65.86800000000001f; }
+  for (int l = 0; l < 4; ++l) { r127[l] = 0.25f; }
   for (int l = 0; l < 4; ++l) { r100[l] = sqrtf(r100[l]); }
-  for (int l = 0; l < 4; ++l) { r133[l] = r16[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = 1e-12f; }
-  for (int l = 0; l < 4; ++l) { r100[l] = ((r100[l] > r134[l]) || (r134[l] != r134[l])) ? r100[l] : r134[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r97[l] / r100[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] - r135[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = 0.8636f; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r136[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r16[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = 1e-12f; }
+  for (int l = 0; l < 4; ++l) { r100[l] = ((r100[l] > r129[l]) || (r129[l] != r129[l])) ? r100[l] : r129[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r97[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r130[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = 0.8636f; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r131[l] * r97[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r101[l] - r97[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r111[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] > r95[l]) || (r95[l] != r95[l])) ? r97[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r111[l] = sqrtf(r97[l]); }
   for (int l = 0; l < 4; ++l) { r97[l] = r111[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r133[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r96[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r83[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r139[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] / r100[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r138[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r102[l] - r139[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = ((r140[l] > r95[l]) || (r95[l] != r95[l])) ? r140[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = sqrtf(r140[l]); }
-  for (int l = 0; l < 4; ++l) { r141[l] = -r135[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r140[l] > r141[l]) || (r141[l] != r141[l])) ? r140[l] : r141[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r133[l]) || (r133[l] != r133[l])) ? r142[l] : r133[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = (r140[l] <= r141[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r128[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r96[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r83[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] - r134[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r133[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r102[l] - r134[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = ((r135[l] > r95[l]) || (r95[l] != r95[l])) ? r135[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = sqrtf(r135[l]); }
+  for (int l = 0; l < 4; ++l) { r136[l] = -r130[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = ((r135[l] > r136[l]) || (r136[l] != r136[l])) ? r135[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = ((r137[l] < r128[l]) || (r128[l] != r128[l])) ? r137[l] : r128[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = (r135[l] <= r136[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = sqrtf(r101[l]); }
-  for (int l = 0; l < 4; ++l) { r145[l] = (r143[l] != 0.0f) ? r144[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r143[l] = (r143[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r133[l] <= r140[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r147[l] = (r146[l] != 0.0f) ? r111[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r146[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r148[l] = 0.01002004008016032f; }
-  for (int l = 0; l < 4; ++l) { r138[l] = fabsf(r138[l]); }
-  for (int l = 0; l < 4; ++l) { r138[l] = ((r148[l] > r138[l]) || (r138[l] != r138[l])) ? r148[l] : r138[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r146[l] != 0.0f) ? r138[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r146[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = (r143[l] != 0.0f) ? r147[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r145[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r145[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r142[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = -r140[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = ((r140[l] > r141[l]) || (r141[l] != r141[l])) ? r140[l] : r141[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] < r133[l]) || (r133[l] != r133[l])) ? r147[l] : r133[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r140[l] <= r141[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r149[l] = (r146[l] != 0.0f) ? r144[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r146[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = (r133[l] <= r140[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = (r140[l] != 0.0f) ? r111[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = (r140[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = (r140[l] != 0.0f) ? r138[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = (r146[l] != 0.0f) ? r150[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r146[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r149[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r149[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r147[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r144[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r135[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r133[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r142[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r147[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r135[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = fabsf(r135[l]); }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = sqrtf(r101[l]); }
+  for (int l = 0; l < 4; ++l) { r140[l] = (r138[l] != 0.0f) ? r139[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r138[l] = (r138[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r128[l] <= r135[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r142[l] = (r141[l] != 0.0f) ? r111[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r143[l] = 0.01002004008016032f; }
   for (int l = 0; l < 4; ++l) { r133[l] = fabsf(r133[l]); }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = fabsf(r147[l]); }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = ((r143[l] > r133[l]) || (r133[l] != r133[l])) ? r143[l] : r133[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] != 0.0f) ? r133[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = (r138[l] != 0.0f) ? r142[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r140[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r140[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r137[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = -r135[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r135[l] > r136[l]) || (r136[l] != r136[l])) ? r135[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r128[l]) || (r128[l] != r128[l])) ? r142[l] : r128[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r135[l] <= r136[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r144[l] = (r141[l] != 0.0f) ? r139[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r135[l] = (r128[l] <= r135[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r145[l] = (r135[l] != 0.0f) ? r111[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r135[l] = (r135[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r135[l] = (r135[l] != 0.0f) ? r133[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] != 0.0f) ? r145[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r144[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r144[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r142[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r139[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r130[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r128[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r137[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r142[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r130[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = fabsf(r130[l]); }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r139[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = fabsf(r128[l]); }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r128[l]; }
   for (int l = 0; l < 4; ++l) { r142[l] = fabsf(r142[l]); }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] / r147[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = logf(r140[l]); }
-  for (int l = 0; l < 4; ++l) { r140[l] = r139[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r6[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r139[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r132[l] * r137[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = 2.0f * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = 0.3333333333333333f; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = fabsf(r137[l]); }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] / r142[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = logf(r135[l]); }
+  for (int l = 0; l < 4; ++l) { r135[l] = r134[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r6[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r134[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r127[l] * r132[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = 2.0f * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = 0.3333333333333333f; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r141[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] - r101[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r139[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r135[l] * r135[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r130[l] * r137[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = 1.0f / r100[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r141[l] / r100[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = (r124[l] != 0.0f) ? r137[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r134[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r130[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r136[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r124[l] * r132[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = 1.0f / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r136[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = (r121[l] != 0.0f) ? r132[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r132[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r117[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r103[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = 0.33f; }
+  for (int l = 0; l < 4; ++l) { r132[l] = 0.33f; }
   for (int l = 0; l < 4; ++l) { r104[l] = r104[l] - r109[l]; }
-  for (int l = 0; l < 4; ++l) { r104[l] = r137[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r125[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r129[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r132[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r122[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r126[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r105[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = (r113[l] != 0.0f) ? r119[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r135[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r130[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = (r124[l] != 0.0f) ? r97[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r130[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r124[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = (r121[l] != 0.0f) ? r97[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r97[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r119[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r104[l] * r83[l]; }
@@ -812,25 +777,22 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r75[l]; }
   for (int l = 0; l < 4; ++l) { r75[l] = 1.6278476493840877e-05f; }
   for (int l = 0; l < 4; ++l) { r94[l] = r75[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r104[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = 0.66f; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r104[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = 0.66f; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r108[l]; }
-  for (int l = 0; l < 4; ++l) { r106[l] = r135[l] * r106[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r121[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r130[l] * r106[l]; }
   for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r128[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r123[l]; }
   for (int l = 0; l < 4; ++l) { r113[l] = (r113[l] != 0.0f) ? r118[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r118[l] = 32.934000000000005f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r118[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] / r100[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] != 0.0f) ? r150[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r114[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] / r100[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = (r121[l] != 0.0f) ? r145[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r113[l]; }
   for (int l = 0; l < 4; ++l) { r83[l] = r106[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r83[l]; }
-  for (int l = 0; l < 4; ++l) { r83[l] = r45[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r83[l]; }
+  for (int l = 0; l < 4; ++l) { r83[l] = r45[l] * r136[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r83[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r12[l] * r97[l]; }
@@ -840,33 +802,33 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] - r83[l]; }
   for (int l = 0; l < 4; ++l) { r83[l] = r41[l] * r91[l]; }
   for (int l = 0; l < 4; ++l) { r113[l] = r72[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r38[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r76[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r38[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r76[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r113[l] + r145[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r113[l]; }
   for (int l = 0; l < 4; ++l) { r113[l] = 3.384566571011082f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r113[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r43[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r72[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r113[l] * r89[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r43[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r72[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r76[l] * r92[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r22[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r22[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r145[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r104[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r104[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r145[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r106[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r12[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r84[l] = r50[l] * r84[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r38[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r38[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r38[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] - r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r38[l] * r72[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r41[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r76[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r76[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r83[l] = r91[l] * r83[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r98[l] - r83[l]; }
   for (int l = 0; l < 4; ++l) { r84[l] = r84[l] + r98[l]; }
@@ -882,8 +844,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r83[l] = 0.009276356260599783f; }
   for (int l = 0; l < 4; ++l) { r100[l] = (r98[l] != 0.0f) ? r83[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r98[l] = (r98[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r126[l] = 3.9975195720603334f; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r126[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = 3.9975195720603334f; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r118[l] * r92[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = (r98[l] != 0.0f) ? r92[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r100[l] = r100[l] + r98[l]; }
   for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r77[l]; }
@@ -899,29 +861,29 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r92[l] = r20[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r92[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = 0.620084f; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r66[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r55[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r92[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r66[l] * r98[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r55[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r35[l] * r66[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r115[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r20[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r65[l] * r128[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r115[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r127[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = -38.832885000000005f; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r127[l] * r36[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r65[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = -38.832885000000005f; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r123[l] * r36[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r115[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r44[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r66[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r44[l] * r66[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r65[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] - r140[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = 2.3441006151130855e-05f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r121[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r66[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r44[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r65[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r105[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r108[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = 2.3441006151130855e-05f; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r108[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r105[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r117[l] + r77[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r33[l] * r117[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r12[l] * r74[l]; }
@@ -934,13 +896,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r79[l] = r50[l] * r79[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r41[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r69[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r91[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r72[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r150[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] - r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r91[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r72[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] + r145[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] - r121[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r22[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r136[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r16[l] * r79[l]; }
   for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r79[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r23[l]; }
@@ -948,63 +910,63 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r79[l] = r35[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r79[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r53[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r55[l] * r66[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r49[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r65[l] * r79[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r55[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r49[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r79[l] = r79[l] + r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r65[l] * r79[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r70[l] * r98[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r98[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r127[l] * r33[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r44[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r98[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r123[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r44[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = 1.2626978503932735f; }
   for (int l = 0; l < 4; ++l) { r81[l] = r43[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r70[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r43[l] * r71[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r43[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r98[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r81[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r81[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r70[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = -6.972305778334671e-05f; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r23[l] = r23[l] - r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = -6.972305778334671e-05f; }
   for (int l = 0; l < 4; ++l) { r115[l] = r65[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r66[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r141[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r136[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r95[l] <= r81[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r121[l] = (r95[l] <= r81[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] > r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = sqrtf(r81[l]); }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = ((r115[l] > r99[l]) || (r99[l] != r99[l])) ? r115[l] : r99[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r81[l] / r150[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = -r150[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r141[l] / r81[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r115[l] > r99[l]) || (r99[l] != r99[l])) ? r115[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r81[l] / r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = -r145[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r136[l] / r81[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = ((r150[l] > r81[l]) || (r81[l] != r81[l])) ? r150[l] : r81[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = (r124[l] != 0.0f) ? r69[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] < r81[l]) || (r81[l] != r81[l])) ? r150[l] : r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = (r124[l] != 0.0f) ? r150[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r145[l] > r81[l]) || (r81[l] != r81[l])) ? r145[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = (r121[l] != 0.0f) ? r69[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r121[l] = (r121[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] < r81[l]) || (r81[l] != r81[l])) ? r145[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = (r121[l] != 0.0f) ? r145[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] > r95[l]) || (r95[l] != r95[l])) ? r69[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] < r16[l]) || (r16[l] != r16[l])) ? r69[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r69[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r69[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] > r95[l]) || (r95[l] != r95[l])) ? r150[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] < r16[l]) || (r16[l] != r16[l])) ? r150[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r150[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r150[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] - r81[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r93[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r69[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r69[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] > r95[l]) || (r95[l] != r95[l])) ? r145[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] < r16[l]) || (r16[l] != r16[l])) ? r145[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] - r81[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r93[l] * r121[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r110[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = (r81[l] <= r95[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r84[l] = 21.956000000000007f; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r84[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r116[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = 39.5208f; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r84[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r116[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = ((r77[l] > r95[l]) || (r95[l] != r95[l])) ? r77[l] : r95[l]; }
@@ -1012,62 +974,40 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r77[l] = r94[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r97[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = 35.129599999999996f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r97[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r6[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r105[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = sqrtf(r131[l]); }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r122[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r150[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r150[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = ((r140[l] > r95[l]) || (r95[l] != r95[l])) ? r140[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = sqrtf(r140[l]); }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r150[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r120[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r145[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r145[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] > r95[l]) || (r95[l] != r95[l])) ? r97[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = sqrtf(r97[l]); }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r145[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r16[l] - r69[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r84[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r116[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r69[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r140[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r140[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r84[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r116[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r69[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] > r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = sqrtf(r105[l]); }
-  for (int l = 0; l < 4; ++l) { r105[l] = r150[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r145[l] * r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r97[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r97[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r6[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r69[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r140[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r140[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = sqrtf(r131[l]); }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r105[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r122[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r120[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = ((r94[l] > r95[l]) || (r95[l] != r95[l])) ? r94[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = sqrtf(r94[l]); }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r69[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r145[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = (r12[l] != 0.0f) ? r77[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r12[l] = (r12[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r150[l] = 19.7604f; }
+  for (int l = 0; l < 4; ++l) { r145[l] = 19.7604f; }
   for (int l = 0; l < 4; ++l) { r115[l] = sqrtf(r115[l]); }
   for (int l = 0; l < 4; ++l) { r69[l] = r16[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] > r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
@@ -1076,30 +1016,30 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r81[l] = r94[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r69[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = 0.008350033400133601f; }
-  for (int l = 0; l < 4; ++l) { r140[l] = ((r105[l] < r69[l]) || (r69[l] != r69[l])) ? r105[l] : r69[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = (r69[l] <= r105[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r94[l] = (r131[l] != 0.0f) ? r94[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r131[l] = (r131[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r131[l] = (r131[l] != 0.0f) ? r105[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r94[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = 1e-30f; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r105[l] < r69[l]) || (r69[l] != r69[l])) ? r105[l] : r69[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = (r69[l] <= r105[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r94[l] = (r126[l] != 0.0f) ? r94[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r126[l] = (r126[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r126[l] = (r126[l] != 0.0f) ? r105[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r94[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = 1e-30f; }
   for (int l = 0; l < 4; ++l) { r69[l] = ((r95[l] < r69[l]) || (r69[l] != r69[l])) ? r95[l] : r69[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = r140[l] * r69[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = r97[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r69[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r150[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = ((r115[l] > r134[l]) || (r134[l] != r134[l])) ? r115[l] : r134[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = ((r115[l] > r129[l]) || (r129[l] != r129[l])) ? r115[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = 1.0f / r115[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] / r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = (r12[l] != 0.0f) ? r81[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r12[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r124[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r121[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r77[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r74[l] + r23[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r36[l] * r74[l]; }
@@ -1150,12 +1090,12 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r68[l] = r49[l] * r68[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r20[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r70[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r70[l] * r125[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r66[l] * r79[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r79[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r128[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = -1.024164f; }
-  for (int l = 0; l < 4; ++l) { r33[l] = r128[l] * r33[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = -1.024164f; }
+  for (int l = 0; l < 4; ++l) { r33[l] = r125[l] * r33[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = -11.607192000000001f; }
   for (int l = 0; l < 4; ++l) { r71[l] = r79[l] * r36[l]; }
   for (int l = 0; l < 4; ++l) { r33[l] = r33[l] - r71[l]; }
@@ -1166,11 +1106,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r66[l] = r43[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r70[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r98[l] * r66[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r70[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r65[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r65[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r68[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r106[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r117[l] * r77[l]; }
@@ -1181,12 +1121,12 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r117[l] = r117[l] / r51[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = x[32 + l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r61[l] * r106[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r17[l] * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r64[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r17[l] * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r64[l] * r121[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r66[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = tanhf(r124[l]); }
-  for (int l = 0; l < 4; ++l) { r124[l] = r67[l] * r124[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = tanhf(r121[l]); }
+  for (int l = 0; l < 4; ++l) { r121[l] = r67[l] * r121[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r121[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r17[l] * r68[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r91[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r117[l] * r68[l]; }
@@ -1197,17 +1137,17 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r91[l]; }
   for (int l = 0; l < 4; ++l) { r91[l] = r1[l] * r28[l]; }
   for (int l = 0; l < 4; ++l) { r91[l] = r3[l] - r91[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = 2.0f * r1[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = 2.0f * r1[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r7[l] * r73[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r11[l] + r66[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = sinf(r66[l]); }
-  for (int l = 0; l < 4; ++l) { r108[l] = r10[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r9[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r10[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r9[l] - r135[l]; }
   for (int l = 0; l < 4; ++l) { r36[l] = r16[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r18[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r15[l] * r36[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r14[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r71[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r71[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r19[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r21[l]; }
   for (int l = 0; l < 4; ++l) { r36[l] = r22[l] * r36[l]; }
@@ -1218,13 +1158,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r104[l] = r66[l] * r100[l]; }
   for (int l = 0; l < 4; ++l) { r36[l] = r36[l] + r104[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r16[l] * r36[l]; }
-  for (int l = 0; l < 4; ++l) { r104[l] = r108[l] + r104[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r135[l] + r104[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r26[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r27[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r8[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r30[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r29[l] + r76[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r76[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r76[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r96[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r7[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r32[l] + r96[l]; }
@@ -1280,8 +1220,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r94[l] = r39[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r53[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r55[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r131[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r55[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r126[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r82[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r85[l] = r70[l] * r85[l]; }
@@ -1358,7 +1298,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r100[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r82[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r78[l] - r71[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r115[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r115[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r100[l] = r104[l] * r12[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r100[l]; }
   for (int l = 0; l < 4; ++l) { r100[l] = r78[l] * r71[l]; }
@@ -1374,42 +1314,42 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r62[l]; }
   for (int l = 0; l < 4; ++l) { r89[l] = r89[l] - r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r100[l] * r89[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r7[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r62[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r61[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r17[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r64[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] - r123[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = tanhf(r125[l]); }
-  for (int l = 0; l < 4; ++l) { r125[l] = r67[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] - r125[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r17[l] * r129[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r96[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r8[l] * r47[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r60[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r109[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] / r51[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r7[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r62[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r61[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r17[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r64[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] - r101[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = tanhf(r109[l]); }
+  for (int l = 0; l < 4; ++l) { r109[l] = r67[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r17[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r96[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r8[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r60[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] - r141[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] / r51[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] / r51[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r63[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r42[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] - r42[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r47[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r60[l] * r52[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r60[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r31[l] / r51[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r31[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r31[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = r7[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] - r31[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r7[l] * r101[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r65[l] + r31[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r125[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r109[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r66[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r82[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r109[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r70[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r146[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r66[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r70[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r143[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r82[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r141[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r70[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r66[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r70[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r137[l]; }
   for (int l = 0; l < 4; ++l) { r57[l] = r57[l] / r51[l]; }
   for (int l = 0; l < 4; ++l) { r57[l] = r57[l] * r63[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r47[l] * r13[l]; }
@@ -1426,752 +1366,702 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r47[l]; }
   for (int l = 0; l < 4; ++l) { r47[l] = r7[l] * r57[l]; }
   for (int l = 0; l < 4; ++l) { r47[l] = r73[l] + r47[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r146[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r142[l] * r47[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r68[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r34[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r59[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r59[l] * r142[l]; }
   for (int l = 0; l < 4; ++l) { r58[l] = r31[l] + r47[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r9[l] * r58[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r146[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r48[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r142[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r48[l] * r142[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r59[l] * r58[l]; }
   for (int l = 0; l < 4; ++l) { r25[l] = r25[l] + r13[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r58[l] * r25[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r13[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r52[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r16[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r39[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r39[l] * r141[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r13[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r109[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r39[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r125[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r141[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r39[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r109[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r46[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r41[l] * r13[l]; }
   for (int l = 0; l < 4; ++l) { r63[l] = r31[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r16[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r109[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r39[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r66[l] * r63[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r39[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r125[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r31[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r70[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r86[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r66[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r86[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r70[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r111[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r38[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r16[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r141[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r39[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r66[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r39[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r109[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r31[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r70[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r86[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r66[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r86[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r70[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r133[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r38[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] - r133[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r46[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r43[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r66[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r70[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r144[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r66[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r70[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r144[l] * r47[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r45[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r66[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r70[l] * r60[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r146[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r66[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r70[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r146[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r45[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r147[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r13[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r45[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r144[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r43[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r146[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r151[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r15[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r14[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r14[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r146[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r151[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r66[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r70[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r151[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r45[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r143[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r155[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r153[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r58[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r144[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r151[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r143[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r157[l] - r102[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r156[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] - r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = (r95[l] <= r155[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r160[l] = -r153[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = (r95[l] <= r160[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r161[l] = 2.0f * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = ((r155[l] > r95[l]) || (r95[l] != r95[l])) ? r155[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = sqrtf(r155[l]); }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r153[l] - r161[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = ((r156[l] > r99[l]) || (r99[l] != r99[l])) ? r156[l] : r99[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r161[l] / r155[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] / r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = ((r155[l] > r158[l]) || (r158[l] != r158[l])) ? r155[l] : r158[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = (r159[l] != 0.0f) ? r161[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r159[l] = (r159[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r155[l] = ((r155[l] < r158[l]) || (r158[l] != r158[l])) ? r155[l] : r158[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = (r159[l] != 0.0f) ? r155[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = ((r161[l] > r95[l]) || (r95[l] != r95[l])) ? r161[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = ((r161[l] < r16[l]) || (r16[l] != r16[l])) ? r161[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r161[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r161[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = ((r155[l] > r95[l]) || (r95[l] != r95[l])) ? r155[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = ((r155[l] < r16[l]) || (r16[l] != r16[l])) ? r155[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r162[l] = r155[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r155[l] * r162[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r163[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r93[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = r110[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r112[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r163[l] <= r164[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r114[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r116[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = 2.0f * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r166[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r160[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r166[l] * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r45[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r146[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r43[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r142[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r15[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r14[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r14[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r142[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r66[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r70[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r148[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r45[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r137[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r150[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r58[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r146[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r154[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r148[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r137[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r155[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r154[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r153[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = (r95[l] <= r152[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r157[l] = -r150[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = (r95[l] <= r157[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r158[l] = 2.0f * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] > r95[l]) || (r95[l] != r95[l])) ? r152[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = sqrtf(r152[l]); }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r150[l] - r158[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r153[l] > r99[l]) || (r99[l] != r99[l])) ? r153[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r158[l] / r152[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] / r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r152[l] > r155[l]) || (r155[l] != r155[l])) ? r152[l] : r155[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = (r156[l] != 0.0f) ? r158[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r156[l] = (r156[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] < r155[l]) || (r155[l] != r155[l])) ? r152[l] : r155[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = (r156[l] != 0.0f) ? r152[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] > r95[l]) || (r95[l] != r95[l])) ? r158[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] < r16[l]) || (r16[l] != r16[l])) ? r158[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r158[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r158[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] > r95[l]) || (r95[l] != r95[l])) ? r152[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] < r16[l]) || (r16[l] != r16[l])) ? r152[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r152[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r160[l] = r152[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] - r160[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r93[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r160[l] = r110[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r112[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = (r160[l] <= r161[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r114[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r116[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = 2.0f * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r163[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r157[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r163[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r154[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] > r95[l]) || (r95[l] != r95[l])) ? r164[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = sqrtf(r164[l]); }
+  for (int l = 0; l < 4; ++l) { r164[l] = r162[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r164[l] * r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r165[l] * r163[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r120[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r166[l] * r153[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = r157[l] + r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r166[l] * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r154[l] + r167[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] > r95[l]) || (r95[l] != r95[l])) ? r167[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = sqrtf(r167[l]); }
-  for (int l = 0; l < 4; ++l) { r167[l] = r165[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r167[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r168[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r169[l] = r120[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r6[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r160[l] + r171[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r171[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r157[l] + r171[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = ((r171[l] > r95[l]) || (r95[l] != r95[l])) ? r171[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = sqrtf(r171[l]); }
-  for (int l = 0; l < 4; ++l) { r169[l] = r169[l] * r171[l]; }
-  for (int l = 0; l < 4; ++l) { r171[l] = r169[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r171[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r122[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r170[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r160[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r170[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r157[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = ((r172[l] > r95[l]) || (r95[l] != r95[l])) ? r172[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = sqrtf(r172[l]); }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r165[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r172[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r16[l] - r161[l]; }
-  for (int l = 0; l < 4; ++l) { r173[l] = r114[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r116[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r161[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r174[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r160[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r174[l] * r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r157[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = ((r175[l] > r95[l]) || (r95[l] != r95[l])) ? r175[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = sqrtf(r175[l]); }
-  for (int l = 0; l < 4; ++l) { r175[l] = r173[l] * r175[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r175[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r176[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r120[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = r6[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = r161[l] + r177[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r177[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r160[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r177[l] * r178[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r157[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = ((r178[l] > r95[l]) || (r95[l] != r95[l])) ? r178[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = sqrtf(r178[l]); }
-  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] * r178[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r174[l] * r177[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = r178[l] * r177[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r177[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r122[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r161[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = r170[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r177[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r170[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r157[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = ((r160[l] > r95[l]) || (r95[l] != r95[l])) ? r160[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = sqrtf(r160[l]); }
-  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r173[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r160[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = (r164[l] != 0.0f) ? r166[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r164[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r156[l] = sqrtf(r156[l]); }
-  for (int l = 0; l < 4; ++l) { r177[l] = r16[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = ((r156[l] > r134[l]) || (r134[l] != r134[l])) ? r156[l] : r134[l]; }
-  for (int l = 0; l < 4; ++l) { r179[l] = r153[l] / r156[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] - r179[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r136[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r157[l] - r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r163[l] = sqrtf(r153[l]); }
-  for (int l = 0; l < 4; ++l) { r153[l] = r163[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r177[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r181[l] = r151[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r182[l] = r143[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] - r182[l]; }
-  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] / r156[l]; }
-  for (int l = 0; l < 4; ++l) { r182[l] = r181[l] * r181[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r102[l] - r182[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = ((r183[l] > r95[l]) || (r95[l] != r95[l])) ? r183[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = sqrtf(r183[l]); }
-  for (int l = 0; l < 4; ++l) { r184[l] = -r179[l]; }
-  for (int l = 0; l < 4; ++l) { r185[l] = ((r183[l] > r184[l]) || (r184[l] != r184[l])) ? r183[l] : r184[l]; }
-  for (int l = 0; l < 4; ++l) { r185[l] = ((r185[l] < r177[l]) || (r177[l] != r177[l])) ? r185[l] : r177[l]; }
-  for (int l = 0; l < 4; ++l) { r186[l] = (r183[l] <= r184[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r187[l] = sqrtf(r157[l]); }
-  for (int l = 0; l < 4; ++l) { r188[l] = (r186[l] != 0.0f) ? r187[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r186[l] = (r186[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r177[l] <= r183[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r190[l] = (r189[l] != 0.0f) ? r163[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r189[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r181[l] = fabsf(r181[l]); }
-  for (int l = 0; l < 4; ++l) { r181[l] = ((r148[l] > r181[l]) || (r181[l] != r181[l])) ? r148[l] : r181[l]; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r189[l] != 0.0f) ? r181[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r190[l] = r190[l] + r189[l]; }
-  for (int l = 0; l < 4; ++l) { r186[l] = (r186[l] != 0.0f) ? r190[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r188[l] = r188[l] + r186[l]; }
-  for (int l = 0; l < 4; ++l) { r186[l] = r188[l] * r188[l]; }
-  for (int l = 0; l < 4; ++l) { r186[l] = r188[l] * r186[l]; }
-  for (int l = 0; l < 4; ++l) { r190[l] = r185[l] * r186[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] - r190[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = -r183[l]; }
-  for (int l = 0; l < 4; ++l) { r190[l] = ((r183[l] > r184[l]) || (r184[l] != r184[l])) ? r183[l] : r184[l]; }
-  for (int l = 0; l < 4; ++l) { r190[l] = ((r190[l] < r177[l]) || (r177[l] != r177[l])) ? r190[l] : r177[l]; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r183[l] <= r184[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r191[l] = (r189[l] != 0.0f) ? r187[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r189[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r183[l] = (r177[l] <= r183[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r192[l] = (r183[l] != 0.0f) ? r163[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r183[l] = (r183[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r183[l] = (r183[l] != 0.0f) ? r181[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] + r183[l]; }
-  for (int l = 0; l < 4; ++l) { r189[l] = (r189[l] != 0.0f) ? r192[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r191[l] = r191[l] + r189[l]; }
-  for (int l = 0; l < 4; ++l) { r189[l] = r191[l] * r191[l]; }
-  for (int l = 0; l < 4; ++l) { r189[l] = r191[l] * r189[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r190[l] * r189[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r187[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r179[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r177[l] * r163[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r185[l] * r188[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] - r183[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r190[l] * r191[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] + r183[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r179[l] * r187[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] + r183[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = fabsf(r179[l]); }
-  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r187[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = fabsf(r177[l]); }
-  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] + r163[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] * r177[l]; }
-  for (int l = 0; l < 4; ++l) { r190[l] = fabsf(r190[l]); }
-  for (int l = 0; l < 4; ++l) { r190[l] = r190[l] + r191[l]; }
-  for (int l = 0; l < 4; ++l) { r185[l] = fabsf(r185[l]); }
-  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r188[l]; }
-  for (int l = 0; l < 4; ++l) { r190[l] = r190[l] * r185[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] / r190[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = logf(r183[l]); }
-  for (int l = 0; l < 4; ++l) { r183[l] = r182[l] * r183[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] + r183[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = r6[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r182[l] = r182[l] * r183[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] - r182[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r132[l] * r180[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = 2.0f * r184[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] - r186[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r189[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] - r157[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r139[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = r184[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] - r184[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = r179[l] * r179[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = r184[l] * r183[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] + r184[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r130[l] * r180[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = 1.0f / r156[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = r184[l] * r184[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = r184[l] / r156[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = r180[l] * r157[l]; }
-  for (int l = 0; l < 4; ++l) { r180[l] = (r170[l] != 0.0f) ? r180[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r180[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r158[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r137[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r171[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r176[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r164[l] != 0.0f) ? r168[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r179[l] = r179[l] * r183[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r179[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r130[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] * r184[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = (r170[l] != 0.0f) ? r153[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r159[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r66[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r34[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r58[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r144[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] - r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r48[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] * r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r162[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r167[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r16[l] - r158[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r114[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r116[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r158[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r169[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r157[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r169[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r154[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] > r95[l]) || (r95[l] != r95[l])) ? r170[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = sqrtf(r170[l]); }
+  for (int l = 0; l < 4; ++l) { r170[l] = r168[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r169[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r171[l] * r169[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r120[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r158[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r166[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r169[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r166[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r154[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = ((r157[l] > r95[l]) || (r95[l] != r95[l])) ? r157[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = sqrtf(r157[l]); }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r168[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r157[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = (r161[l] != 0.0f) ? r163[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r161[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r153[l] = sqrtf(r153[l]); }
+  for (int l = 0; l < 4; ++l) { r169[l] = r16[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r129[l]) || (r129[l] != r129[l])) ? r153[l] : r129[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r150[l] / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = r169[l] - r172[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r131[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r154[l] - r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r160[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] > r95[l]) || (r95[l] != r95[l])) ? r150[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r160[l] = sqrtf(r150[l]); }
+  for (int l = 0; l < 4; ++l) { r150[l] = r160[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r169[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r148[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r137[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] - r175[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = r174[l] / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r174[l] * r174[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r102[l] - r175[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] > r95[l]) || (r95[l] != r95[l])) ? r176[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = sqrtf(r176[l]); }
+  for (int l = 0; l < 4; ++l) { r177[l] = -r172[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = ((r176[l] > r177[l]) || (r177[l] != r177[l])) ? r176[l] : r177[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = ((r178[l] < r169[l]) || (r169[l] != r169[l])) ? r178[l] : r169[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = (r176[l] <= r177[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r180[l] = sqrtf(r154[l]); }
+  for (int l = 0; l < 4; ++l) { r181[l] = (r179[l] != 0.0f) ? r180[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r179[l] = (r179[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r169[l] <= r176[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r183[l] = (r182[l] != 0.0f) ? r160[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r174[l] = fabsf(r174[l]); }
+  for (int l = 0; l < 4; ++l) { r174[l] = ((r143[l] > r174[l]) || (r174[l] != r174[l])) ? r143[l] : r174[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] != 0.0f) ? r174[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r182[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = (r179[l] != 0.0f) ? r183[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r181[l] = r181[l] + r179[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r181[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r179[l] = r181[l] * r179[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r178[l] * r179[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] - r183[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = -r176[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = ((r176[l] > r177[l]) || (r177[l] != r177[l])) ? r176[l] : r177[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = ((r183[l] < r169[l]) || (r169[l] != r169[l])) ? r183[l] : r169[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r176[l] <= r177[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r184[l] = (r182[l] != 0.0f) ? r180[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r176[l] = (r169[l] <= r176[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r185[l] = (r176[l] != 0.0f) ? r160[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r176[l] = (r176[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r176[l] = (r176[l] != 0.0f) ? r174[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] != 0.0f) ? r185[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r184[l] = r184[l] + r182[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = r184[l] * r184[l]; }
+  for (int l = 0; l < 4; ++l) { r182[l] = r184[l] * r182[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r183[l] * r182[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r180[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r172[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r169[l] * r160[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r178[l] * r181[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] - r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r183[l] * r184[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r172[l] * r180[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = fabsf(r172[l]); }
+  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r180[l]; }
+  for (int l = 0; l < 4; ++l) { r169[l] = fabsf(r169[l]); }
+  for (int l = 0; l < 4; ++l) { r169[l] = r169[l] + r160[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] * r169[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = fabsf(r183[l]); }
+  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r184[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = fabsf(r178[l]); }
+  for (int l = 0; l < 4; ++l) { r178[l] = r178[l] + r181[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = r183[l] * r178[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] / r183[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = logf(r176[l]); }
+  for (int l = 0; l < 4; ++l) { r176[l] = r175[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = r6[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] - r175[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r127[l] * r173[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = 2.0f * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r179[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r182[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r154[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r134[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] - r177[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r172[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] + r177[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r124[l] * r173[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = 1.0f / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r154[l] = r177[l] / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = r173[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r173[l] = (r166[l] != 0.0f) ? r173[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r173[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r155[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r132[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r167[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = (r161[l] != 0.0f) ? r165[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r124[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = (r166[l] != 0.0f) ? r150[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r150[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r156[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r66[l] * r68[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r34[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r58[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r146[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r48[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] - r51[l]; }
   for (int l = 0; l < 4; ++l) { r63[l] = r70[l] * r63[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r66[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r142[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r66[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r70[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r63[l] - r133[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r38[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r142[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r14[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r58[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r144[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r40[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r75[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r159[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r155[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r135[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r169[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r173[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0f) ? r167[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r118[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] / r156[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r170[l] != 0.0f) ? r192[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r66[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] - r144[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r66[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r70[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r63[l] - r139[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r38[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r14[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r58[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r146[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r40[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r75[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r156[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r130[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r162[l]; }
   for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r161[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r45[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r50[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r38[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r41[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r146[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r38[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r58[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r113[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r43[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r154[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r146[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r58[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r154[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r22[l] * r63[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r159[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = (r161[l] != 0.0f) ? r164[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r114[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] / r153[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r166[l] != 0.0f) ? r185[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r158[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r45[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r137[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r50[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r38[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] - r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r41[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r142[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r38[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r58[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r185[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r70[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r50[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r38[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r38[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r41[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r154[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r58[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r144[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r143[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r113[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r154[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r113[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r43[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r151[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r142[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r58[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r151[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r22[l] * r63[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r156[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r161[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r50[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r38[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] - r161[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r38[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r41[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r58[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r146[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r137[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r113[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r151[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r66[l] * r52[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r70[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = fabsf(r52[l]); }
-  for (int l = 0; l < 4; ++l) { r77[l] = (r138[l] <= r80[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r154[l] = (r77[l] != 0.0f) ? r83[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = fabsf(r52[l]); }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r147[l] <= r80[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r151[l] = (r77[l] != 0.0f) ? r83[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r126[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0f) ? r138[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r66[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r39[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r52[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r118[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0f) ? r147[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r66[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r39[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r52[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r53[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r55[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r55[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r49[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r20[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r92[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r125[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r55[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r35[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r20[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r31[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r192[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r127[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r44[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r125[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r44[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r31[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] - r167[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r121[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r82[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r49[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r20[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r92[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r109[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r55[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r35[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r20[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r31[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r185[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r123[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r44[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r109[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r44[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r31[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r185[l] - r164[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r108[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r82[l] * r163[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r70[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r66[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r153[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r66[l] * r150[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r150[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r140[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r70[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r39[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r50[l] * r13[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r41[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r144[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r146[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r170[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r146[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r142[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r166[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r22[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r149[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r16[l] * r13[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r13[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r55[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r35[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r35[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r13[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r53[l] * r109[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r55[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r49[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r31[l] * r13[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r109[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r77[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r127[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r44[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r53[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r55[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r49[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r31[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r141[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r77[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r123[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r44[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r43[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r109[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r43[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r141[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r43[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r46[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r98[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r109[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r31[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r125[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r141[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = -r138[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = (r95[l] <= r138[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r138[l] = ((r138[l] > r95[l]) || (r95[l] != r95[l])) ? r138[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = sqrtf(r138[l]); }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r152[l] > r99[l]) || (r99[l] != r99[l])) ? r152[l] : r99[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r138[l] / r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = -r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r141[l] / r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = -r138[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = ((r46[l] > r138[l]) || (r138[l] != r138[l])) ? r46[l] : r138[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r77[l] != 0.0f) ? r170[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r138[l]) || (r138[l] != r138[l])) ? r46[l] : r138[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0f) ? r46[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] > r95[l]) || (r95[l] != r95[l])) ? r170[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] < r16[l]) || (r16[l] != r16[l])) ? r170[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r170[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r170[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] > r95[l]) || (r95[l] != r95[l])) ? r46[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r16[l]) || (r16[l] != r16[l])) ? r46[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r46[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r46[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r138[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r93[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r110[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r138[l] <= r95[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r84[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r70[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r70[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r141[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r31[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r109[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r136[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = -r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r95[l] <= r147[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] > r95[l]) || (r95[l] != r95[l])) ? r147[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = sqrtf(r147[l]); }
-  for (int l = 0; l < 4; ++l) { r147[l] = r42[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r97[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r6[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r51[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r51[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = sqrtf(r153[l]); }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r122[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r149[l] > r99[l]) || (r99[l] != r99[l])) ? r149[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r147[l] / r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = -r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r136[l] / r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = -r147[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r46[l] > r147[l]) || (r147[l] != r147[l])) ? r46[l] : r147[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r77[l] != 0.0f) ? r166[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r147[l]) || (r147[l] != r147[l])) ? r46[l] : r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0f) ? r46[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r77[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] > r95[l]) || (r95[l] != r95[l])) ? r166[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] < r16[l]) || (r16[l] != r16[l])) ? r166[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r166[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r166[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] > r95[l]) || (r95[l] != r95[l])) ? r46[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r16[l]) || (r16[l] != r16[l])) ? r46[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r93[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r110[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = (r147[l] <= r95[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r84[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r70[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r70[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = ((r140[l] > r95[l]) || (r95[l] != r95[l])) ? r140[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = sqrtf(r140[l]); }
+  for (int l = 0; l < 4; ++l) { r140[l] = r42[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r120[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] > r95[l]) || (r95[l] != r95[l])) ? r70[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = sqrtf(r70[l]); }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r16[l] - r170[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r16[l] - r166[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r84[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r170[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r166[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r51[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = ((r51[l] > r95[l]) || (r95[l] != r95[l])) ? r51[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = sqrtf(r51[l]); }
   for (int l = 0; l < 4; ++l) { r51[l] = r46[l] * r51[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r97[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r6[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r170[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r70[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r70[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = sqrtf(r153[l]); }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r122[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r170[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r170[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r120[l] * r42[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r166[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r166[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] > r95[l]) || (r95[l] != r95[l])) ? r42[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = sqrtf(r42[l]); }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = (r164[l] != 0.0f) ? r147[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r152[l] = sqrtf(r152[l]); }
-  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = ((r138[l] > r95[l]) || (r95[l] != r95[l])) ? r138[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = sqrtf(r138[l]); }
-  for (int l = 0; l < 4; ++l) { r138[l] = r170[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r46[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = (r161[l] != 0.0f) ? r140[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r161[l] = (r161[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r149[l] = sqrtf(r149[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] > r95[l]) || (r95[l] != r95[l])) ? r147[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = sqrtf(r147[l]); }
+  for (int l = 0; l < 4; ++l) { r147[l] = r166[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r147[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = ((r105[l] < r46[l]) || (r46[l] != r46[l])) ? r105[l] : r46[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = (r46[l] <= r105[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r51[l] != 0.0f) ? r170[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r51[l] != 0.0f) ? r166[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r51[l] = (r51[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r51[l] = (r51[l] != 0.0f) ? r105[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r170[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r42[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r166[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r42[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = ((r95[l] < r46[l]) || (r46[l] != r46[l])) ? r95[l] : r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r140[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r150[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] > r134[l]) || (r134[l] != r134[l])) ? r152[l] : r134[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = 1.0f / r152[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r97[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r145[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = ((r149[l] > r129[l]) || (r129[l] != r129[l])) ? r149[l] : r129[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = 1.0f / r149[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] / r152[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = (r164[l] != 0.0f) ? r138[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r77[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] / r149[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = (r161[l] != 0.0f) ? r147[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] + r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r77[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r140[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] + r66[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r96[l] * r68[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r68[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r74[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r68[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] - r166[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r129[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r8[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r78[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r68[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] + r68[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] - r163[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r8[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r78[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r68[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] / r85[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = u[4 + l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r88[l] * r68[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = 2.0f * r65[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r68[l] - r66[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r69[l] * r23[l]; }
-  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r100[l] * r66[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r7[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r23[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r61[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r69[l] * r23[l]; }
+  for (int l = 0; l < 4; ++l) { r66[l] = r66[l] - r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r100[l] * r66[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r7[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r23[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r61[l] * r161[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r17[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r64[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r64[l] * r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r149[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = tanhf(r46[l]); }
   for (int l = 0; l < 4; ++l) { r46[l] = r67[l] * r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r46[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r17[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] * r25[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r146[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r59[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r111[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r41[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r145[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r87[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r90[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r133[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r46[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r17[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r142[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r59[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r133[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r41[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r128[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r87[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r90[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] - r139[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r111[l]; }
   for (int l = 0; l < 4; ++l) { r63[l] = r15[l] * r63[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r146[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] - r63[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r45[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r158[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r159[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r16[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r144[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r63[l] + r142[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r63[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r45[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] - r155[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r156[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r16[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r146[l] + r158[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r49[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r20[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r101[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r109[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r125[l] * r13[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] - r13[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r128[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r79[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r143[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r20[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r141[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r109[l] * r13[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r13[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r125[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r79[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r137[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r82[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r33[l] * r96[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r96[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r43[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r109[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r98[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r109[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r125[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r43[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r141[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r98[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r141[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r109[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r60[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r161[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r72[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r78[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r161[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] / r85[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = u[8 + l]; }
-  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] * r161[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = 2.0f * r73[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r88[l] - r161[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r60[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r158[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r72[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r78[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r158[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = u[8 + l]; }
+  for (int l = 0; l < 4; ++l) { r88[l] = r88[l] * r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = 2.0f * r73[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r88[l] - r158[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r69[l] * r106[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r60[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r100[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r60[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r100[l] * r158[l]; }
   for (int l = 0; l < 4; ++l) { r7[l] = r7[l] * r60[l]; }
   for (int l = 0; l < 4; ++l) { r7[l] = r106[l] + r7[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r61[l] * r7[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r17[l] * r47[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r64[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r17[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r64[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r141[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = tanhf(r109[l]); }
+  for (int l = 0; l < 4; ++l) { r109[l] = r67[l] * r109[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r109[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = tanhf(r125[l]); }
-  for (int l = 0; l < 4; ++l) { r125[l] = r67[l] * r125[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r125[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r17[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r124[l] * r103[l]; }
-  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r2[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r77[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r103[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r121[l] * r103[l]; }
+  for (int l = 0; l < 4; ++l) { r91[l] = r91[l] + r163[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r2[l] * r91[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r163[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r4[l]; }
   for (int l = 0; l < 4; ++l) { x_next[0 + l] = r0[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r2[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = r5[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r4[l]; }
-  for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r4[l] = r1[l] * r101[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = r65[l] - r4[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r8[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r78[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] / r85[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r8[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r78[l] * r12[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] * r147[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r119[l] / r85[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] * r129[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r119[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r81[l] * r76[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r78[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r76[l] - r78[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r76[l] / r85[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r76[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r76[l]; }
-  for (int l = 0; l < 4; ++l) { r76[l] = r124[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r163[l] - r76[l]; }
+  for (int l = 0; l < 4; ++l) { r76[l] = r121[l] * r163[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = r4[l] + r76[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r2[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r76[l]; }
@@ -2184,20 +2074,20 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r76[l] = r1[l] * r57[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r73[l] - r76[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r71[l] / r85[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r129[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r81[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r81[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r72[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] / r85[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] / r85[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r71[l] = r71[l] - r135[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r72[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r72[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] / r85[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r71[l] = r71[l] + r81[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r124[l] * r71[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r121[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = r76[l] + r81[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r2[l] * r76[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] + r81[l]; }
@@ -2209,7 +2099,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r103[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r1[l] * r73[l]; }
   for (int l = 0; l < 4; ++l) { r11[l] = r11[l] - r103[l]; }
-  for (int l = 0; l < 4; ++l) { r103[l] = r124[l] * r47[l]; }
+  for (int l = 0; l < 4; ++l) { r103[l] = r121[l] * r47[l]; }
   for (int l = 0; l < 4; ++l) { r11[l] = r11[l] + r103[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = sinf(r11[l]); }
   for (int l = 0; l < 4; ++l) { r0[l] = r10[l] * r103[l]; }
@@ -2239,7 +2129,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r30[l]; }
   for (int l = 0; l < 4; ++l) { r30[l] = r1[l] * r65[l]; }
   for (int l = 0; l < 4; ++l) { r32[l] = r32[l] - r30[l]; }
-  for (int l = 0; l < 4; ++l) { r30[l] = r124[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r30[l] = r121[l] * r31[l]; }
   for (int l = 0; l < 4; ++l) { r32[l] = r32[l] + r30[l]; }
   for (int l = 0; l < 4; ++l) { r30[l] = sinf(r32[l]); }
   for (int l = 0; l < 4; ++l) { r85[l] = r11[l] * r30[l]; }
@@ -2249,40 +2139,40 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r72[l] = r34[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r39[l] * r30[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r11[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r39[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r103[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r38[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r39[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r103[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r104[l] = r104[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r38[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r10[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r10[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r43[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r10[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r43[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r11[l] * r32[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r103[l] * r30[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r12[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r45[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r12[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r16[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] - r12[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r15[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r14[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r12[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r15[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r14[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r122[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r12[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r11[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r48[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r11[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r48[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r11[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r103[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r38[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] + r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r40[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] - r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r103[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r38[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r40[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] - r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r103[l] * r122[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r115[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = r50[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = r50[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r38[l] * r10[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r78[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r22[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r22[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r78[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r103[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r50[l] * r104[l]; }
@@ -2293,13 +2183,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r119[l] = r39[l] * r78[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r12[l] - r119[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r53[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r55[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r144[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r55[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r146[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r12[l] + r119[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r30[l] * r12[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r103[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r11[l] * r129[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r129[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r11[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r122[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r11[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r103[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r104[l]; }
@@ -2307,8 +2197,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r85[l] = r41[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r19[l] = r19[l] * r32[l]; }
   for (int l = 0; l < 4; ++l) { r85[l] = r85[l] - r19[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r22[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r22[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r85[l] = r85[l] + r147[l]; }
   for (int l = 0; l < 4; ++l) { r85[l] = r16[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] - r85[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r115[l]; }
@@ -2347,20 +2237,20 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r56[l] = r32[l] * r56[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] + r56[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r59[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r41[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r41[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r56[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r15[l] * r108[l]; }
-  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r15[l] * r135[l]; }
+  for (int l = 0; l < 4; ++l) { r10[l] = r10[l] - r135[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r16[l] * r78[l]; }
   for (int l = 0; l < 4; ++l) { r78[l] = r10[l] + r78[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r49[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r49[l] * r30[l]; }
   for (int l = 0; l < 4; ++l) { r56[l] = r20[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] + r56[l]; }
-  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r108[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r8[l] * r78[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r56[l]; }
+  for (int l = 0; l < 4; ++l) { r78[l] = r78[l] + r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r8[l] * r78[l]; }
   for (int l = 0; l < 4; ++l) { r56[l] = r29[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] - r56[l]; }
-  for (int l = 0; l < 4; ++l) { r56[l] = r115[l] * r108[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] - r56[l]; }
+  for (int l = 0; l < 4; ++l) { r56[l] = r115[l] * r135[l]; }
   for (int l = 0; l < 4; ++l) { r37[l] = r37[l] - r56[l]; }
   for (int l = 0; l < 4; ++l) { r56[l] = r59[l] * r11[l]; }
   for (int l = 0; l < 4; ++l) { r18[l] = r24[l] * r11[l]; }
@@ -2381,19 +2271,19 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r94[l] = r62[l] - r94[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = 2.0f * r117[l]; }
   for (int l = 0; l < 4; ++l) { r117[l] = r36[l] - r117[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r69[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r100[l] * r117[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r124[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r131[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r61[l] * r94[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r69[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r117[l] = r117[l] - r126[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r100[l] * r117[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r121[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = r94[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r61[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r24[l] = r17[l] * r91[l]; }
   for (int l = 0; l < 4; ++l) { r21[l] = r64[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r21[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] - r21[l]; }
   for (int l = 0; l < 4; ++l) { r24[l] = tanhf(r24[l]); }
   for (int l = 0; l < 4; ++l) { r24[l] = r67[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r24[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r17[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] - r24[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r17[l] * r126[l]; }
   for (int l = 0; l < 4; ++l) { r24[l] = r32[l] * r91[l]; }
   for (int l = 0; l < 4; ++l) { r21[l] = r24[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r11[l] * r21[l]; }
@@ -2402,399 +2292,370 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r54[l] = r103[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r72[l] - r54[l]; }
   for (int l = 0; l < 4; ++l) { r54[l] = r11[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r103[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] - r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r54[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r138[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r34[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r103[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r54[l] = r54[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r54[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r72[l] = r72[l] + r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r34[l] * r72[l]; }
   for (int l = 0; l < 4; ++l) { r19[l] = r59[l] * r54[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r4[l] + r76[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r19[l] = r19[l] + r9[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r54[l] * r19[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r48[l] * r54[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r48[l] * r54[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r59[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] + r119[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r104[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] + r119[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r104[l] * r122[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r119[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r9[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r16[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r39[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r119[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r81[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r39[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r24[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] - r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r16[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r41[l] * r119[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r4[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r16[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r81[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r96[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r39[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r24[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] - r109[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r16[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r119[l] = r119[l] + r109[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r41[l] * r119[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r4[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r16[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r81[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r96[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r39[l] * r21[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] - r96[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r11[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r96[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r11[l] * r141[l]; }
   for (int l = 0; l < 4; ++l) { r82[l] = r39[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r24[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r24[l] * r153[l]; }
   for (int l = 0; l < 4; ++l) { r13[l] = r4[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r143[l] + r13[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r103[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r86[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r11[l] * r143[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r13[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r103[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r86[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r11[l] * r137[l]; }
   for (int l = 0; l < 4; ++l) { r86[l] = r86[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r103[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r101[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r103[l] * r86[l]; }
+  for (int l = 0; l < 4; ++l) { r13[l] = r13[l] - r138[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r96[l] - r13[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r38[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r101[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r43[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r11[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r103[l] * r21[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r154[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r11[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r103[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r154[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r45[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r119[l] + r125[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r45[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r154[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r38[l] * r96[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r109[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r43[l] * r72[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r11[l] * r85[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r103[l] * r21[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r151[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r11[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r103[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r151[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r45[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r119[l] + r109[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r45[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r151[l] * r156[l]; }
   for (int l = 0; l < 4; ++l) { r58[l] = r43[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r58[l] = r54[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r58[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r15[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r58[l]; }
+  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r155[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r15[l] * r109[l]; }
   for (int l = 0; l < 4; ++l) { r58[l] = r14[l] * r72[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r58[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r58[l]; }
   for (int l = 0; l < 4; ++l) { r58[l] = r14[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r54[l] * r58[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r151[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r11[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r103[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r151[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r158[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r54[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r155[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r11[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r103[l] * r9[l]; }
+  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] + r148[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r155[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r63[l] = r45[l] * r54[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] + r63[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r156[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r146[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r151[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r104[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r154[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r149[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r158[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r156[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r133[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r149[l] - r102[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r142[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] - r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = (r95[l] <= r146[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r111[l] = -r151[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r95[l] <= r111[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r168[l] = 2.0f * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] > r95[l]) || (r95[l] != r95[l])) ? r146[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = sqrtf(r146[l]); }
-  for (int l = 0; l < 4; ++l) { r146[l] = r146[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r151[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = ((r142[l] > r99[l]) || (r99[l] != r99[l])) ? r142[l] : r99[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = r168[l] / r146[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] / r168[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r146[l] > r133[l]) || (r133[l] != r133[l])) ? r146[l] : r133[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = (r145[l] != 0.0f) ? r168[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r145[l] = (r145[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] < r133[l]) || (r133[l] != r133[l])) ? r146[l] : r133[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = (r145[l] != 0.0f) ? r146[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] + r145[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] > r95[l]) || (r95[l] != r95[l])) ? r168[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = ((r168[l] < r16[l]) || (r16[l] != r16[l])) ? r168[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r168[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r168[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] > r95[l]) || (r95[l] != r95[l])) ? r146[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r146[l] = ((r146[l] < r16[l]) || (r16[l] != r16[l])) ? r146[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r27[l] = r146[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r146[l] * r27[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] - r25[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r93[l] * r133[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = r110[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r153[l] + r63[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r153[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r148[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r104[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r151[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = r144[l] + r111[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r155[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r153[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r139[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r111[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r144[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] - r128[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = (r95[l] <= r142[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r133[l] = -r148[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = (r95[l] <= r133[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r165[l] = 2.0f * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r95[l]) || (r95[l] != r95[l])) ? r142[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = sqrtf(r142[l]); }
+  for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r148[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r144[l] > r99[l]) || (r99[l] != r99[l])) ? r144[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = r165[l] / r142[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] / r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r142[l] > r139[l]) || (r139[l] != r139[l])) ? r142[l] : r139[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = (r128[l] != 0.0f) ? r165[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r128[l] = (r128[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r139[l]) || (r139[l] != r139[l])) ? r142[l] : r139[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = (r128[l] != 0.0f) ? r142[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] > r95[l]) || (r95[l] != r95[l])) ? r165[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] < r16[l]) || (r16[l] != r16[l])) ? r165[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r165[l] * r165[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r165[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r95[l]) || (r95[l] != r95[l])) ? r142[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r16[l]) || (r16[l] != r16[l])) ? r142[l] : r16[l]; }
+  for (int l = 0; l < 4; ++l) { r27[l] = r142[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r142[l] * r27[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] - r25[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r93[l] * r139[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = r110[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] * r111[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = (r25[l] <= r112[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r46[l] = r114[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r116[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = 2.0f * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r152[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = r114[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r116[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = 2.0f * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r149[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r133[l] + r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r149[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r111[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r152[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r149[l] + r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] > r95[l]) || (r95[l] != r95[l])) ? r42[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = sqrtf(r42[l]); }
   for (int l = 0; l < 4; ++l) { r42[l] = r46[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r42[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r170[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = r120[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r6[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r70[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r111[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r70[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r149[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] > r95[l]) || (r95[l] != r95[l])) ? r153[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = sqrtf(r153[l]); }
-  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = r51[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r153[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r122[l] * r146[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r70[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r111[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r70[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r149[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = ((r52[l] > r95[l]) || (r95[l] != r95[l])) ? r52[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = sqrtf(r52[l]); }
-  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r52[l]; }
-  for (int l = 0; l < 4; ++l) { r52[l] = r46[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r52[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r16[l] - r168[l]; }
-  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r116[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r168[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r192[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r111[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r192[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = r149[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] > r95[l]) || (r95[l] != r95[l])) ? r167[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = sqrtf(r167[l]); }
-  for (int l = 0; l < 4; ++l) { r167[l] = r114[l] * r167[l]; }
-  for (int l = 0; l < 4; ++l) { r173[l] = r167[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r173[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r6[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r168[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r192[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r111[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r192[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r149[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = ((r174[l] > r95[l]) || (r95[l] != r95[l])) ? r174[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = sqrtf(r174[l]); }
-  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r174[l]; }
-  for (int l = 0; l < 4; ++l) { r174[l] = r120[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r174[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r122[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r168[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r70[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r192[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r70[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r149[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = ((r111[l] > r95[l]) || (r95[l] != r95[l])) ? r111[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = sqrtf(r111[l]); }
-  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r111[l]; }
-  for (int l = 0; l < 4; ++l) { r111[l] = r114[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r111[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = (r112[l] != 0.0f) ? r152[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r70[l] = (r112[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r142[l] = sqrtf(r142[l]); }
-  for (int l = 0; l < 4; ++l) { r192[l] = r16[l] * r142[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r134[l]) || (r134[l] != r134[l])) ? r142[l] : r134[l]; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r151[l] / r142[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] - r175[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r149[l] - r136[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = ((r136[l] > r95[l]) || (r95[l] != r95[l])) ? r136[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r25[l] = sqrtf(r136[l]); }
-  for (int l = 0; l < 4; ++l) { r136[l] = r25[l] * r136[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r192[l] * r136[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r158[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r169[l] = r156[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r169[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] / r142[l]; }
-  for (int l = 0; l < 4; ++l) { r169[l] = r165[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r169[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r42[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r166[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r120[l] * r142[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r51[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r133[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r51[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r111[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] > r95[l]) || (r95[l] != r95[l])) ? r70[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = sqrtf(r70[l]); }
+  for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r16[l] - r165[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = r114[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r116[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r165[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r52[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r133[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r52[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = r111[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = ((r185[l] > r95[l]) || (r95[l] != r95[l])) ? r185[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = sqrtf(r185[l]); }
+  for (int l = 0; l < 4; ++l) { r185[l] = r150[l] * r185[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = r185[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r164[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r120[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r165[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r51[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r52[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r51[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r111[l] + r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = ((r133[l] > r95[l]) || (r95[l] != r95[l])) ? r133[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = sqrtf(r133[l]); }
+  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = r150[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r133[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = (r112[l] != 0.0f) ? r149[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r51[l] = (r112[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r144[l] = sqrtf(r144[l]); }
+  for (int l = 0; l < 4; ++l) { r52[l] = r16[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = ((r144[l] > r129[l]) || (r129[l] != r129[l])) ? r144[l] : r129[l]; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r148[l] / r144[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r168[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r111[l] - r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] > r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r25[l] = sqrtf(r131[l]); }
+  for (int l = 0; l < 4; ++l) { r131[l] = r25[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r52[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r155[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r153[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] - r162[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] / r144[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r170[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r162[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] > r95[l]) || (r95[l] != r95[l])) ? r102[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = sqrtf(r102[l]); }
-  for (int l = 0; l < 4; ++l) { r155[l] = -r175[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = ((r102[l] > r155[l]) || (r155[l] != r155[l])) ? r102[l] : r155[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = ((r184[l] < r192[l]) || (r192[l] != r192[l])) ? r184[l] : r192[l]; }
-  for (int l = 0; l < 4; ++l) { r179[l] = (r102[l] <= r155[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = sqrtf(r149[l]); }
-  for (int l = 0; l < 4; ++l) { r160[l] = (r179[l] != 0.0f) ? r183[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r179[l] = (r179[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r192[l] <= r102[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r176[l] = (r178[l] != 0.0f) ? r25[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r178[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r165[l] = fabsf(r165[l]); }
-  for (int l = 0; l < 4; ++l) { r148[l] = ((r148[l] > r165[l]) || (r165[l] != r165[l])) ? r148[l] : r165[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r178[l] != 0.0f) ? r148[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r179[l] = (r179[l] != 0.0f) ? r176[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r160[l] = r160[l] + r179[l]; }
-  for (int l = 0; l < 4; ++l) { r179[l] = r160[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r179[l] = r160[l] * r179[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r184[l] * r179[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r176[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = -r168[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = ((r102[l] > r152[l]) || (r152[l] != r152[l])) ? r102[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = ((r177[l] < r52[l]) || (r52[l] != r52[l])) ? r177[l] : r52[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = (r102[l] <= r152[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r107[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = sqrtf(r111[l]); }
+  for (int l = 0; l < 4; ++l) { r157[l] = (r172[l] != 0.0f) ? r176[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r172[l] = (r172[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r52[l] <= r102[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r167[l] = (r171[l] != 0.0f) ? r25[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r170[l] = fabsf(r170[l]); }
+  for (int l = 0; l < 4; ++l) { r143[l] = ((r143[l] > r170[l]) || (r170[l] != r170[l])) ? r143[l] : r170[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] != 0.0f) ? r143[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = (r172[l] != 0.0f) ? r167[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r172[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r157[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r172[l] = r157[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r177[l] * r172[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r167[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = -r102[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r102[l] > r155[l]) || (r155[l] != r155[l])) ? r102[l] : r155[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] < r192[l]) || (r192[l] != r192[l])) ? r176[l] : r192[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r102[l] <= r155[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r165[l] = (r178[l] != 0.0f) ? r183[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r178[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r102[l] = (r192[l] <= r102[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r172[l] = (r102[l] != 0.0f) ? r25[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r167[l] = ((r102[l] > r152[l]) || (r152[l] != r152[l])) ? r102[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] < r52[l]) || (r52[l] != r52[l])) ? r167[l] : r52[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r102[l] <= r152[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r170[l] = (r171[l] != 0.0f) ? r176[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r102[l] = (r52[l] <= r102[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r159[l] = (r102[l] != 0.0f) ? r25[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r102[l] = (r102[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r102[l] = (r102[l] != 0.0f) ? r148[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = (r178[l] != 0.0f) ? r172[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r165[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = r165[l] * r178[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r176[l] * r178[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = r183[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r175[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r172[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r192[l] * r25[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r184[l] * r160[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] - r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r176[l] * r165[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r175[l] * r183[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = fabsf(r175[l]); }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r183[l]; }
-  for (int l = 0; l < 4; ++l) { r192[l] = fabsf(r192[l]); }
-  for (int l = 0; l < 4; ++l) { r192[l] = r192[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] * r192[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = fabsf(r176[l]); }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] + r165[l]; }
-  for (int l = 0; l < 4; ++l) { r184[l] = fabsf(r184[l]); }
-  for (int l = 0; l < 4; ++l) { r184[l] = r184[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = r176[l] * r184[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] / r176[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = (r102[l] != 0.0f) ? r143[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r102[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] != 0.0f) ? r159[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r171[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r167[l] * r171[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r159[l]; }
+  for (int l = 0; l < 4; ++l) { r111[l] = r176[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r168[l] * r111[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] + r159[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r52[l] * r25[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r177[l] * r157[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r167[l] * r170[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r168[l] * r176[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = fabsf(r168[l]); }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] + r176[l]; }
+  for (int l = 0; l < 4; ++l) { r52[l] = fabsf(r52[l]); }
+  for (int l = 0; l < 4; ++l) { r52[l] = r52[l] + r25[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] * r52[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = fabsf(r167[l]); }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = fabsf(r177[l]); }
+  for (int l = 0; l < 4; ++l) { r177[l] = r177[l] + r157[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = r167[l] * r177[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r102[l] / r167[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = logf(r102[l]); }
-  for (int l = 0; l < 4; ++l) { r102[l] = r169[l] * r102[l]; }
-  for (int l = 0; l < 4; ++l) { r172[l] = r172[l] + r102[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = r6[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r169[l] = r169[l] * r102[l]; }
-  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r169[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r151[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = 2.0f * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r179[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] + r178[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] - r149[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] * r136[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] * r139[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r155[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r175[l] * r175[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] * r102[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r155[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r130[l] * r132[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = 1.0f / r142[l]; }
-  for (int l = 0; l < 4; ++l) { r155[l] = r155[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r136[l] = r155[l] / r142[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r136[l]; }
-  for (int l = 0; l < 4; ++l) { r132[l] = (r70[l] != 0.0f) ? r132[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r132[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r133[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r145[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r153[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r52[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r173[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r174[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = (r112[l] != 0.0f) ? r170[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r175[l] = r175[l] * r102[l]; }
-  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r175[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r139[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r155[l]; }
-  for (int l = 0; l < 4; ++l) { r130[l] = (r70[l] != 0.0f) ? r130[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r130[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r137[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r170[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r11[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r104[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r19[l] = r154[l] * r19[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] - r19[l]; }
-  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] - r48[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r103[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = r162[l] * r102[l]; }
+  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] + r102[l]; }
+  for (int l = 0; l < 4; ++l) { r6[l] = r6[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r162[l] = r162[l] * r6[l]; }
+  for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r162[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r148[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = 2.0f * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r172[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r171[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r111[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r134[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r168[l] * r168[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r6[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r124[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = 1.0f / r144[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = r152[l] / r144[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r127[l] = (r51[l] != 0.0f) ? r127[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r139[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r27[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r128[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r70[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r164[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r133[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = (r112[l] != 0.0f) ? r166[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r6[l]; }
+  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] + r168[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r134[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r152[l]; }
+  for (int l = 0; l < 4; ++l) { r124[l] = (r51[l] != 0.0f) ? r124[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r132[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r11[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r34[l] = r34[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r104[l] * r34[l]; }
+  for (int l = 0; l < 4; ++l) { r19[l] = r151[l] * r19[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r19[l]; }
+  for (int l = 0; l < 4; ++l) { r48[l] = r48[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] - r48[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r103[l] * r141[l]; }
   for (int l = 0; l < 4; ++l) { r82[l] = r11[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] - r82[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] - r82[l]; }
   for (int l = 0; l < 4; ++l) { r86[l] = r11[l] * r86[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r103[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] + r143[l]; }
-  for (int l = 0; l < 4; ++l) { r143[l] = r109[l] - r86[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r38[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r82[l]; }
-  for (int l = 0; l < 4; ++l) { r14[l] = r14[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r103[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r86[l] = r86[l] + r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = r141[l] - r86[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r38[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r14[l] = r14[l] * r151[l]; }
   for (int l = 0; l < 4; ++l) { r82[l] = r104[l] * r14[l]; }
-  for (int l = 0; l < 4; ++l) { r58[l] = r154[l] * r58[l]; }
+  for (int l = 0; l < 4; ++l) { r58[l] = r151[l] * r58[l]; }
   for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r58[l]; }
-  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r40[l] = r40[l] * r109[l]; }
   for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r40[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r82[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r82[l]; }
   for (int l = 0; l < 4; ++l) { r75[l] = r75[l] * r54[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r137[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r168[l] = r168[l] - r146[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r168[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r132[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r142[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r165[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r46[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r120[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r114[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r185[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = r42[l] + r150[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = (r112[l] != 0.0f) ? r42[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] * r172[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] / r142[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = (r70[l] != 0.0f) ? r118[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r135[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r45[l] * r82[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r170[l] + r75[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r103[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r75[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r50[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r38[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r156[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r41[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r38[l] * r154[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = r104[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r118[l]; }
+  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r114[l] = r114[l] / r144[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = (r51[l] != 0.0f) ? r114[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r51[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r130[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r82[l] = r82[l] - r153[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r45[l] * r82[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r153[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r103[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r75[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r50[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r38[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] - r153[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r41[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r38[l] * r151[l]; }
+  for (int l = 0; l < 4; ++l) { r114[l] = r104[l] * r51[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] + r114[l]; }
   for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r113[l] * r86[l]; }
   for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r43[l] * r154[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r43[l] * r151[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r63[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r54[l] * r112[l]; }
-  for (int l = 0; l < 4; ++l) { r63[l] = r104[l] * r159[l]; }
+  for (int l = 0; l < 4; ++l) { r63[l] = r104[l] * r156[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r63[l]; }
-  for (int l = 0; l < 4; ++l) { r109[l] = r109[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r22[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] + r112[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r22[l] * r141[l]; }
   for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r112[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r137[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] - r112[l]; }
-  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r135[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r103[l] * r75[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r132[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] - r112[l]; }
+  for (int l = 0; l < 4; ++l) { r75[l] = r75[l] + r130[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r103[l] * r75[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r50[l] * r96[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r38[l] * r72[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r96[l] - r112[l]; }
@@ -2802,60 +2663,60 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r112[l] = r41[l] * r104[l]; }
   for (int l = 0; l < 4; ++l) { r38[l] = r38[l] - r112[l]; }
   for (int l = 0; l < 4; ++l) { r112[l] = r104[l] * r38[l]; }
-  for (int l = 0; l < 4; ++l) { r156[l] = r154[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r156[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = r151[l] * r153[l]; }
+  for (int l = 0; l < 4; ++l) { r112[l] = r112[l] - r153[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r112[l]; }
   for (int l = 0; l < 4; ++l) { r113[l] = r113[l] * r13[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r113[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r11[l] * r9[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r103[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r144[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = fabsf(r9[l]); }
-  for (int l = 0; l < 4; ++l) { r80[l] = (r159[l] <= r80[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r103[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r146[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = fabsf(r9[l]); }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r156[l] <= r80[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r83[l] = (r80[l] != 0.0f) ? r83[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] * r159[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] != 0.0f) ? r126[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] * r156[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r80[l] != 0.0f) ? r118[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r83[l] = r83[l] + r80[l]; }
   for (int l = 0; l < 4; ++l) { r83[l] = r83[l] * r9[l]; }
   for (int l = 0; l < 4; ++l) { r96[l] = r96[l] + r83[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r11[l] * r96[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] + r9[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r39[l] * r135[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r9[l]; }
+  for (int l = 0; l < 4; ++l) { r130[l] = r130[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r39[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r9[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r53[l] * r21[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] - r80[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r49[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r20[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r126[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r20[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r118[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r92[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r24[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r55[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r35[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r20[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r4[l] * r126[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] - r159[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r55[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r35[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r20[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r4[l] * r118[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] - r156[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r92[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r127[l] * r32[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r123[l] * r32[l]; }
   for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r92[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r44[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r24[l] * r92[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = r44[l] * r24[l]; }
-  for (int l = 0; l < 4; ++l) { r113[l] = r4[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r159[l] = r159[l] - r113[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r159[l]; }
-  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r9[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r30[l] * r152[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r103[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = r11[l] * r170[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r170[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r24[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r146[l] = r44[l] * r24[l]; }
+  for (int l = 0; l < 4; ++l) { r113[l] = r4[l] * r146[l]; }
+  for (int l = 0; l < 4; ++l) { r156[l] = r156[l] - r113[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r156[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r81[l]; }
+  for (int l = 0; l < 4; ++l) { r9[l] = r9[l] + r108[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r9[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r30[l] * r149[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r103[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = r11[l] * r166[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r166[l]; }
   for (int l = 0; l < 4; ++l) { r11[l] = r11[l] * r75[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] * r96[l]; }
   for (int l = 0; l < 4; ++l) { r11[l] = r11[l] - r103[l]; }
@@ -2863,16 +2724,16 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r50[l] = r50[l] * r119[l]; }
   for (int l = 0; l < 4; ++l) { r72[l] = r41[l] * r72[l]; }
   for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r72[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r154[l] * r70[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r151[l] * r51[l]; }
   for (int l = 0; l < 4; ++l) { r38[l] = r54[l] * r38[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = r70[l] + r38[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r70[l]; }
-  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] * r125[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = r51[l] + r38[l]; }
+  for (int l = 0; l < 4; ++l) { r50[l] = r50[l] - r51[l]; }
+  for (int l = 0; l < 4; ++l) { r22[l] = r22[l] * r109[l]; }
   for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r22[l]; }
   for (int l = 0; l < 4; ++l) { r50[l] = r50[l] + r82[l]; }
   for (int l = 0; l < 4; ++l) { r50[l] = r16[l] * r50[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r50[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r39[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r39[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r55[l] * r21[l]; }
   for (int l = 0; l < 4; ++l) { r35[l] = r35[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r35[l]; }
@@ -2885,81 +2746,71 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r80[l] = r81[l] * r80[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r55[l] - r80[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r39[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] * r30[l]; }
-  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r127[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r123[l]; }
   for (int l = 0; l < 4; ++l) { r44[l] = r44[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r43[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r81[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r43[l] * r4[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r81[l] * r123[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r43[l] * r85[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r98[l] * r127[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] + r55[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r98[l] * r123[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r123[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r81[l] * r92[l]; }
   for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r92[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r39[l] - r44[l]; }
   for (int l = 0; l < 4; ++l) { r44[l] = r4[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r24[l] * r24[l]; }
   for (int l = 0; l < 4; ++l) { r44[l] = r44[l] + r92[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r141[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r136[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = -r92[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r95[l] <= r92[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r95[l] <= r92[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] > r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = sqrtf(r92[l]); }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = ((r44[l] > r99[l]) || (r99[l] != r99[l])) ? r44[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r92[l] / r99[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = -r99[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] / r92[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = -r141[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r99[l] > r141[l]) || (r141[l] != r141[l])) ? r99[l] : r141[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = (r127[l] != 0.0f) ? r92[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r141[l]) || (r141[l] != r141[l])) ? r99[l] : r141[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] != 0.0f) ? r99[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] / r92[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = -r136[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r99[l] > r136[l]) || (r136[l] != r136[l])) ? r99[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = (r123[l] != 0.0f) ? r92[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r136[l]) || (r136[l] != r136[l])) ? r99[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] != 0.0f) ? r99[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r123[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] > r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] < r16[l]) || (r16[l] != r16[l])) ? r92[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r92[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r92[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r92[l] * r92[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r92[l] * r123[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r16[l]) || (r16[l] != r16[l])) ? r99[l] : r16[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r99[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r99[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = r127[l] - r141[l]; }
-  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] * r127[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r99[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r99[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r136[l]; }
+  for (int l = 0; l < 4; ++l) { r93[l] = r93[l] * r123[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r110[l] * r44[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r110[l] <= r95[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r84[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r110[l] <= r95[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r84[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r116[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r80[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = ((r80[l] > r95[l]) || (r95[l] != r95[l])) ? r80[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = sqrtf(r80[l]); }
-  for (int l = 0; l < 4; ++l) { r80[l] = r141[l] * r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r136[l] * r80[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] * r55[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r97[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r35[l] = r6[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r35[l] * r44[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = r35[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = ((r50[l] > r95[l]) || (r95[l] != r95[l])) ? r50[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r50[l] = sqrtf(r50[l]); }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r50[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = r55[l] * r35[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r55[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r122[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = r120[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r55[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = ((r55[l] > r95[l]) || (r95[l] != r95[l])) ? r55[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = sqrtf(r55[l]); }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r141[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r141[l]; }
-  for (int l = 0; l < 4; ++l) { r141[l] = r16[l] - r92[l]; }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] * r141[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r55[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r99[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r136[l]; }
+  for (int l = 0; l < 4; ++l) { r136[l] = r16[l] - r92[l]; }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r116[l] = r116[l] * r136[l]; }
   for (int l = 0; l < 4; ++l) { r116[l] = r92[l] + r116[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r99[l]; }
@@ -2969,29 +2820,18 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r116[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r116[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r99[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r6[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r6[l] = r92[l] + r6[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r6[l] * r44[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = r6[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = sqrtf(r99[l]); }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r6[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r6[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r97[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r122[l] * r141[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r92[l] * r44[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r92[l] * r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] > r95[l]) || (r95[l] != r95[l])) ? r122[l] : r95[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = sqrtf(r122[l]); }
-  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = r120[l] * r136[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r120[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = r92[l] * r44[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = r92[l] * r120[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = ((r120[l] > r95[l]) || (r95[l] != r95[l])) ? r120[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = sqrtf(r120[l]); }
+  for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r120[l]; }
   for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r92[l]; }
   for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r92[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r84[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = (r127[l] != 0.0f) ? r80[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r80[l] = (r123[l] != 0.0f) ? r80[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r44[l] = sqrtf(r44[l]); }
   for (int l = 0; l < 4; ++l) { r84[l] = r16[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = ((r110[l] > r95[l]) || (r95[l] != r95[l])) ? r110[l] : r95[l]; }
@@ -3000,109 +2840,109 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r110[l] = r107[l] * r110[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r84[l] * r110[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = ((r105[l] < r84[l]) || (r84[l] != r84[l])) ? r105[l] : r84[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = (r84[l] <= r105[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r107[l] = (r122[l] != 0.0f) ? r107[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r122[l] = (r122[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r122[l] = (r122[l] != 0.0f) ? r105[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] + r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = r107[l] * r107[l]; }
-  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] * r122[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = (r84[l] <= r105[l]) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r107[l] = (r120[l] != 0.0f) ? r107[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r120[l] = (r120[l] == 0.0f) ? 1.0f : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r120[l] = (r120[l] != 0.0f) ? r105[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] + r120[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = r107[l] * r107[l]; }
+  for (int l = 0; l < 4; ++l) { r107[l] = r107[l] * r120[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r107[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r110[l] - r92[l]; }
   for (int l = 0; l < 4; ++l) { r95[l] = ((r95[l] < r84[l]) || (r84[l] != r84[l])) ? r95[l] : r84[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r95[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r140[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r110[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = ((r44[l] > r134[l]) || (r134[l] != r134[l])) ? r44[l] : r134[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = 1.0f / r44[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] * r134[l]; }
-  for (int l = 0; l < 4; ++l) { r134[l] = r134[l] / r44[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r134[l]; }
-  for (int l = 0; l < 4; ++l) { r127[l] = (r127[l] != 0.0f) ? r150[l] : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r127[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r95[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r97[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r110[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = ((r44[l] > r129[l]) || (r129[l] != r129[l])) ? r44[l] : r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = 1.0f / r44[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r129[l] = r129[l] / r44[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] != 0.0f) ? r145[l] : 0.0f; }
+  for (int l = 0; l < 4; ++l) { r80[l] = r80[l] + r123[l]; }
   for (int l = 0; l < 4; ++l) { r93[l] = r93[l] + r80[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r93[l] * r24[l]; }
   for (int l = 0; l < 4; ++l) { r39[l] = r39[l] + r80[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r138[l] + r39[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r32[l] * r138[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r138[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r39[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r32[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r147[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r74[l] * r91[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r74[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = r131[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r8[l] * r115[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] + r74[l]; }
+  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r8[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r56[l] * r0[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r74[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] / r37[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r1[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r23[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r74[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r1[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r23[l] - r140[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = 2.0f * r31[l]; }
   for (int l = 0; l < 4; ++l) { r31[l] = r68[l] - r31[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r69[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r100[l] * r31[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r124[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r61[l] * r147[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r69[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r31[l] = r31[l] - r161[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r100[l] * r31[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r121[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r140[l] + r161[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r61[l] * r140[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = r17[l] * r4[l]; }
-  for (int l = 0; l < 4; ++l) { r138[l] = r64[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r138[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = r64[l] * r74[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r147[l]; }
   for (int l = 0; l < 4; ++l) { r74[l] = tanhf(r74[l]); }
   for (int l = 0; l < 4; ++l) { r74[l] = r67[l] * r74[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r74[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r17[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] * r129[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r74[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r17[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] * r122[l]; }
   for (int l = 0; l < 4; ++l) { r34[l] = r54[l] * r34[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r34[l]; }
-  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] * r101[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r59[l]; }
-  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] * r143[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r41[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r34[l]; }
+  for (int l = 0; l < 4; ++l) { r59[l] = r59[l] * r138[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r59[l]; }
+  for (int l = 0; l < 4; ++l) { r41[l] = r41[l] * r137[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r41[l]; }
   for (int l = 0; l < 4; ++l) { r87[l] = r87[l] * r13[l]; }
   for (int l = 0; l < 4; ++l) { r90[l] = r90[l] * r86[l]; }
   for (int l = 0; l < 4; ++l) { r87[l] = r87[l] - r90[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r87[l]; }
-  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] * r109[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r87[l]; }
+  for (int l = 0; l < 4; ++l) { r15[l] = r15[l] * r141[l]; }
   for (int l = 0; l < 4; ++l) { r54[l] = r54[l] * r14[l]; }
   for (int l = 0; l < 4; ++l) { r15[l] = r15[l] + r54[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] - r15[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] - r15[l]; }
   for (int l = 0; l < 4; ++l) { r45[l] = r45[l] * r83[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] * r158[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = r133[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = r137[l] - r133[l]; }
-  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r137[l]; }
-  for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r45[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] * r135[l]; }
-  for (int l = 0; l < 4; ++l) { r16[l] = r154[l] + r16[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] * r155[l]; }
+  for (int l = 0; l < 4; ++l) { r139[l] = r139[l] * r104[l]; }
+  for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r139[l]; }
+  for (int l = 0; l < 4; ++l) { r45[l] = r45[l] - r132[l]; }
+  for (int l = 0; l < 4; ++l) { r151[l] = r151[l] + r45[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r16[l] * r130[l]; }
+  for (int l = 0; l < 4; ++l) { r16[l] = r151[l] + r16[l]; }
   for (int l = 0; l < 4; ++l) { r49[l] = r49[l] * r21[l]; }
   for (int l = 0; l < 4; ++l) { r20[l] = r20[l] * r85[l]; }
   for (int l = 0; l < 4; ++l) { r49[l] = r49[l] - r20[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r81[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r81[l] * r118[l]; }
   for (int l = 0; l < 4; ++l) { r53[l] = r24[l] * r53[l]; }
-  for (int l = 0; l < 4; ++l) { r126[l] = r126[l] - r53[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r126[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] * r30[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = r118[l] - r53[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r118[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] * r30[l]; }
   for (int l = 0; l < 4; ++l) { r79[l] = r79[l] * r32[l]; }
-  for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r79[l]; }
-  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r128[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = r125[l] - r79[l]; }
+  for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r125[l]; }
   for (int l = 0; l < 4; ++l) { r33[l] = r33[l] * r32[l]; }
   for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r33[l]; }
   for (int l = 0; l < 4; ++l) { r43[l] = r43[l] * r24[l]; }
   for (int l = 0; l < 4; ++l) { r43[l] = r81[l] * r43[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r98[l] * r43[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r144[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = r81[l] * r146[l]; }
   for (int l = 0; l < 4; ++l) { r98[l] = r98[l] + r81[l]; }
   for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r98[l]; }
   for (int l = 0; l < 4; ++l) { r93[l] = r93[l] * r4[l]; }
   for (int l = 0; l < 4; ++l) { r49[l] = r49[l] + r93[l]; }
   for (int l = 0; l < 4; ++l) { r16[l] = r16[l] + r49[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = r164[l] - r16[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r115[l] * r29[l]; }
+  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] - r16[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] - r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r115[l] * r29[l]; }
   for (int l = 0; l < 4; ++l) { r16[l] = r56[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] - r16[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] - r16[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] / r37[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r1[l] * r60[l]; }
   for (int l = 0; l < 4; ++l) { r60[l] = r106[l] - r60[l]; }
   for (int l = 0; l < 4; ++l) { r47[l] = 2.0f * r47[l]; }
@@ -3110,35 +2950,35 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r7[l] = r69[l] * r7[l]; }
   for (int l = 0; l < 4; ++l) { r47[l] = r47[l] - r7[l]; }
   for (int l = 0; l < 4; ++l) { r100[l] = r100[l] * r47[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r124[l] * r100[l]; }
-  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r121[l] * r100[l]; }
+  for (int l = 0; l < 4; ++l) { r60[l] = r60[l] + r121[l]; }
   for (int l = 0; l < 4; ++l) { r61[l] = r61[l] * r60[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = r17[l] * r76[l]; }
-  for (int l = 0; l < 4; ++l) { r64[l] = r64[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = r17[l] * r76[l]; }
+  for (int l = 0; l < 4; ++l) { r64[l] = r64[l] * r121[l]; }
   for (int l = 0; l < 4; ++l) { r61[l] = r61[l] - r64[l]; }
-  for (int l = 0; l < 4; ++l) { r124[l] = tanhf(r124[l]); }
-  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] * r124[l]; }
+  for (int l = 0; l < 4; ++l) { r121[l] = tanhf(r121[l]); }
+  for (int l = 0; l < 4; ++l) { r67[l] = r67[l] * r121[l]; }
   for (int l = 0; l < 4; ++l) { r61[l] = r61[l] - r67[l]; }
   for (int l = 0; l < 4; ++l) { r17[l] = r17[l] * r61[l]; }
-  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r154[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = r152[l] * r17[l]; }
-  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] + r152[l]; }
+  for (int l = 0; l < 4; ++l) { r17[l] = r17[l] - r151[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = r149[l] * r17[l]; }
+  for (int l = 0; l < 4; ++l) { r26[l] = r26[l] + r149[l]; }
   for (int l = 0; l < 4; ++l) { r26[l] = r2[l] * r26[l]; }
   for (int l = 0; l < 4; ++l) { r28[l] = r28[l] + r26[l]; }
   for (int l = 0; l < 4; ++l) { r28[l] = r1[l] * r28[l]; }
   for (int l = 0; l < 4; ++l) { r3[l] = r3[l] + r28[l]; }
   for (int l = 0; l < 4; ++l) { x_next[12 + l] = r3[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r2[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r5[l] * r166[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] + r166[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r2[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r5[l] * r163[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r163[l]; }
   for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r12[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = r56[l] * r10[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r166[l]; }
+  for (int l = 0; l < 4; ++l) { r163[l] = r56[l] * r10[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r163[l]; }
   for (int l = 0; l < 4; ++l) { r8[l] = r8[l] / r37[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r164[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] / r37[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = r108[l] * r131[l]; }
-  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r108[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] / r37[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = r135[l] * r126[l]; }
+  for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r135[l]; }
   for (int l = 0; l < 4; ++l) { r29[l] = r12[l] * r29[l]; }
   for (int l = 0; l < 4; ++l) { r56[l] = r56[l] * r78[l]; }
   for (int l = 0; l < 4; ++l) { r29[l] = r29[l] - r56[l]; }
@@ -3146,20 +2986,20 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r29[l] = r29[l] * r17[l]; }
   for (int l = 0; l < 4; ++l) { r8[l] = r8[l] - r29[l]; }
   for (int l = 0; l < 4; ++l) { r8[l] = r2[l] * r8[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r123[l] + r8[l]; }
-  for (int l = 0; l < 4; ++l) { r123[l] = r1[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r123[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r8[l]; }
+  for (int l = 0; l < 4; ++l) { r101[l] = r1[l] * r101[l]; }
+  for (int l = 0; l < 4; ++l) { r65[l] = r65[l] + r101[l]; }
   for (int l = 0; l < 4; ++l) { x_next[16 + l] = r65[l]; }
   for (int l = 0; l < 4; ++l) { r57[l] = r2[l] * r57[l]; }
   for (int l = 0; l < 4; ++l) { r5[l] = r5[l] * r71[l]; }
   for (int l = 0; l < 4; ++l) { r57[l] = r57[l] + r5[l]; }
   for (int l = 0; l < 4; ++l) { r18[l] = r18[l] / r37[l]; }
-  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] * r131[l]; }
+  for (int l = 0; l < 4; ++l) { r18[l] = r18[l] * r126[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r12[l] * r0[l]; }
   for (int l = 0; l < 4; ++l) { r10[l] = r115[l] * r10[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] - r10[l]; }
   for (int l = 0; l < 4; ++l) { r0[l] = r0[l] / r37[l]; }
-  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] * r164[l]; }
+  for (int l = 0; l < 4; ++l) { r0[l] = r0[l] * r161[l]; }
   for (int l = 0; l < 4; ++l) { r18[l] = r18[l] - r0[l]; }
   for (int l = 0; l < 4; ++l) { r12[l] = r12[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r78[l]; }
@@ -3191,23 +3031,23 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r31[l]; }
   for (int l = 0; l < 4; ++l) { r4[l] = 2.0f * r4[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r4[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = r69[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r147[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = r69[l] * r140[l]; }
+  for (int l = 0; l < 4; ++l) { r68[l] = r68[l] - r140[l]; }
   for (int l = 0; l < 4; ++l) { r68[l] = r73[l] * r68[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r66[l] + r68[l]; }
   for (int l = 0; l < 4; ++l) { r66[l] = r1[l] * r66[l]; }
   for (int l = 0; l < 4; ++l) { r23[l] = r23[l] + r66[l]; }
   for (int l = 0; l < 4; ++l) { x_next[28 + l] = r23[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r73[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r73[l] * r158[l]; }
   for (int l = 0; l < 4; ++l) { r57[l] = r57[l] * r47[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r57[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r57[l]; }
   for (int l = 0; l < 4; ++l) { r76[l] = 2.0f * r76[l]; }
   for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r76[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r60[l]; }
   for (int l = 0; l < 4; ++l) { r88[l] = r88[l] - r69[l]; }
   for (int l = 0; l < 4; ++l) { r73[l] = r73[l] * r88[l]; }
-  for (int l = 0; l < 4; ++l) { r161[l] = r161[l] + r73[l]; }
-  for (int l = 0; l < 4; ++l) { r1[l] = r1[l] * r161[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r73[l]; }
+  for (int l = 0; l < 4; ++l) { r1[l] = r1[l] * r158[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r1[l]; }
   for (int l = 0; l < 4; ++l) { x_next[32 + l] = r106[l]; }
   return 0;
