@@ -71,6 +71,9 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     x[i] = (real_t)sc->x0[i];
     state[i] = (real_t)0;
   }
+#ifdef HARNESS_ST_CONTROLLER
+  (void)p_table;   /* loop_p_star_table refuses a table with the PLC controller */
+#endif
   for (i = 0; i < 3; i++) mode[i] = (real_t)sc->mode[i];
   dt = (real_t)(sc->control_period / sc->plant_substeps);
   u_limit = (real_t)sc->voltage_limit;

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -90,6 +91,14 @@ def test_reference_table_has_every_run_and_records_divergence(reference_table):
     assert np.all(diverged >= 0.8), f"non-finite runs diverged at {diverged.min()} s, before the x1000 step at 0.8 s"
     saturated = np.array(t.column("saturated_s").to_pylist())
     assert saturated.max() > 0, "no run reached the voltage limit: the saturation column is not exercised"
+
+
+def test_p_star_table_in_the_library_gives_the_same_table(reference_table, setup, spec_file, tmp_path):
+    """load_from = "table" through libuwh: each run makes its P* table in the caller's work buffer
+    before the loop and calls controller_law; the table equals the online controller's to the bit."""
+    table_setup = replace(setup, controller=replace(setup.controller, load_from="table"))
+    got = pq.read_table(run_campaign(table_setup, read_spec(spec_file, table_setup), tmp_path / "table", workers=1))
+    assert_same_table(got, reference_table, "load_from = table")
 
 
 def test_two_workers_from_the_command_line_give_the_same_table(reference_table, spec_file, tmp_path):
