@@ -135,7 +135,7 @@ int main(int argc, char **argv) {
     t_table = seconds();
     p_table = malloc((size_t)rows * MODEL_N * sizeof *p_table);
     if (p_table == NULL) return fail("out of memory for the P* table", tmp, out, NULL, 2);
-    if (loop_p_star_table(table, rows, p_table, err, sizeof err) != 0) return fail(err, tmp, out, NULL, 2);
+    if (loop_p_star_table(&sc, table, rows, p_table, err, sizeof err) != 0) return fail(err, tmp, out, NULL, 2);
     t_table = seconds() - t_table;
   }
   ctx.out = out;

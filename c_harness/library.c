@@ -49,12 +49,16 @@ static int by_value(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-/* Sizes the caller's declarations must match: returns MODEL_N and fills the others. */
-long uwh_abi(long *scenario_size, long *summary_size, long *reference_cols, long *is_double) {
+/* Sizes the caller's declarations must match: returns MODEL_N and fills the others (p_size and
+ * plant_p_size: the runtime parameter vectors, 0 when the model has none). */
+long uwh_abi(long *scenario_size, long *summary_size, long *reference_cols, long *is_double, long *p_size,
+             long *plant_p_size) {
   *scenario_size = (long)sizeof(scenario_t);
   *summary_size = (long)sizeof(uwh_summary_t);
   *reference_cols = REFERENCE_COLS;
   *is_double = MODEL_REAL_IS_DOUBLE;
+  *p_size = MODEL_P_SIZE;
+  *plant_p_size = MODEL_PLANT_P_SIZE;
   return MODEL_N;
 }
 
@@ -78,7 +82,7 @@ int uwh_run(const double *reference, long rows, const scenario_t *sc, double set
   c.errors = work;
   c.max_abs_u = 0.0;
   c.count = c.saturated = c.periods = 0;
-  if (sc->p_star_table > 0 && loop_p_star_table(reference, rows, work + rows, err, (size_t)errlen) != 0) return 2;
+  if (sc->p_star_table > 0 && loop_p_star_table(sc, reference, rows, work + rows, err, (size_t)errlen) != 0) return 2;
   rc = loop_run(sc, reference, sc->p_star_table > 0 ? work + rows : NULL, rows, collect, &c, &diverged_at, err,
                 (size_t)errlen);
   qsort(work, (size_t)c.count, sizeof *work, by_value);

@@ -23,22 +23,34 @@ int loop_check_arm(const scenario_t *sc, const char *where, char *err, size_t er
   return -1;
 }
 
-int loop_p_star_table(const double *table, long rows, double *p_table, char *err, size_t errlen) {
+/* the scenario's runtime parameters in the model's precision */
+static void parameters(const scenario_t *sc, real_t *p, real_t *plant_p) {
+  int i;
+  for (i = 0; i < SCENARIO_P_CAP; i++) p[i] = (real_t)sc->p[i];
+  for (i = 0; i < SCENARIO_PLANT_P_CAP; i++) plant_p[i] = (real_t)sc->plant_p[i];
+}
+
+int loop_p_star_table(const scenario_t *sc, const double *table, long rows, double *p_table, char *err,
+                      size_t errlen) {
 #ifdef HARNESS_ST_CONTROLLER
+  (void)sc;
   (void)table;
   (void)rows;
   (void)p_table;
   snprintf(err, errlen, "p_star_table = 1: the PLC harness runs the ST controller_step only; set p_star_table = 0");
   return -1;
 #else
-  real_t w[MODEL_REFERENCE_LOAD_WORK_SIZE], row_r[REFERENCE_COLS], p[N];
+  real_t w[MODEL_REFERENCE_LOAD_WORK_SIZE], row_r[REFERENCE_COLS], p[N], p_ctrl[SCENARIO_P_CAP];
+  real_t p_plant[SCENARIO_PLANT_P_CAP];
   long k;
   int i;
   (void)err;
   (void)errlen;
+  parameters(sc, p_ctrl, p_plant);
+  (void)p_plant;
   for (k = 0; k < rows; k++) {
     for (i = 0; i < REFERENCE_COLS; i++) row_r[i] = (real_t)table[k * REFERENCE_COLS + i];
-    model_reference_load(row_r + 1, row_r + 1 + N, row_r + 1 + 2 * N, p, w);
+    model_reference_load(row_r + 1, row_r + 1 + N, row_r + 1 + 2 * N MODEL_LOAD_P(p_ctrl), p, w);
     for (i = 0; i < N; i++) p_table[k * N + i] = (double)p[i];
   }
   return 0;
@@ -47,11 +59,12 @@ int loop_p_star_table(const double *table, long rows, double *p_table, char *err
 
 /* plant_step, or plant_step_unloaded (no gripper Jacobian) while no payload is held */
 static void advance(const real_t *x, const real_t *u, const real_t *scale, const real_t *dt, const real_t *payload,
-                    real_t *x_next, real_t *w) {
+                    const real_t *p_plant, real_t *x_next, real_t *w) {
+  (void)p_plant;
   if (*payload > 0)
-    model_plant_step(x, u, scale, dt, payload, x_next, w);
+    model_plant_step(x, u, scale, dt, payload MODEL_PLANT_P(p_plant), x_next, w);
   else
-    model_plant_step_unloaded(x, u, scale, dt, x_next, w);
+    model_plant_step_unloaded(x, u, scale, dt MODEL_PLANT_P(p_plant), x_next, w);
 }
 
 int loop_run(const scenario_t *sc, const double *table, const double *p_table, long rows, loop_row_fn on_row,
@@ -63,6 +76,7 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
   real_t x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[3 * N], state_next[3 * N];
   real_t p_star[N], p_hat[N], p[3], scale, dt, step_dt, late, payload, u_limit;
   real_t q_true[N], x2_true[N], cur_true[N], u_prev[N], held_q[N], held_x2[N], held_cur[N];
+  real_t p_ctrl[SCENARIO_P_CAP], p_plant[SCENARIO_PLANT_P_CAP];
   int have_prev = 0, s, i, rc;
   rng_t rng;
   long k;
@@ -75,6 +89,8 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
   (void)p_table;   /* loop_p_star_table refuses a table with the PLC controller */
 #endif
   for (i = 0; i < 3; i++) mode[i] = (real_t)sc->mode[i];
+  parameters(sc, p_ctrl, p_plant);
+  (void)p_ctrl;
   dt = (real_t)(sc->control_period / sc->plant_substeps);
   u_limit = (real_t)sc->voltage_limit;
   rng_seed(&rng, (uint64_t)sc->seed);
@@ -109,11 +125,12 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     if (p_table != NULL) {
       real_t w_law[MODEL_LAW_WORK_SIZE];
       for (i = 0; i < N; i++) p_star[i] = (real_t)p_table[k * N + i];
-      model_controller_law(q, x2, cur, q_d, qd_d, qdd_d, p_star, state, mode, &u_limit, u, state_next, p_hat, w_law);
+      model_controller_law(q, x2, cur, q_d, qd_d, qdd_d, p_star, state, mode, &u_limit MODEL_LAW_P(p_ctrl), u,
+                           state_next, p_hat, w_law);
     } else
 #endif
-      model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, &u_limit, u, state_next, p_star, p_hat,
-                            w_ctrl);
+      model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, &u_limit MODEL_STEP_P(p_ctrl), u, state_next,
+                            p_star, p_hat, w_ctrl);
     memcpy(state, state_next, sizeof state);
     model_gripper(q_true, p, w_grip);
     for (i = 0; i < 3; i++) e2 = e2 + ((double)p[i] - p_d[i]) * ((double)p[i] - p_d[i]);
@@ -145,12 +162,12 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     step_dt = dt;
     if (sc->jitter > 0) {
       late = (real_t)(sc->jitter * rng_uniform(&rng) * sc->control_period);
-      advance(x, have_prev ? u_prev : u, &scale, &late, &payload, x_next, w_plant);
+      advance(x, have_prev ? u_prev : u, &scale, &late, &payload, p_plant, x_next, w_plant);
       memcpy(x, x_next, sizeof x);
       step_dt = (real_t)(((real_t)sc->control_period - late) / (real_t)sc->plant_substeps);
     }
     for (s = 0; s < sc->plant_substeps; s++) {
-      advance(x, u, &scale, &step_dt, &payload, x_next, w_plant);
+      advance(x, u, &scale, &step_dt, &payload, p_plant, x_next, w_plant);
       memcpy(x, x_next, sizeof x);
     }
     memcpy(u_prev, u, sizeof u);

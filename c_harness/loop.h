@@ -21,7 +21,8 @@ int loop_check_arm(const scenario_t *sc, const char *where, char *err, size_t er
 /* The load P* of every reference row (reference_load of q_d, qd_d, qdd_d): p_table[k * MODEL_N + i],
  * `rows` * MODEL_N doubles, made before the loop when the scenario asks for p_star_table. 0, or -1
  * with a message (the PLC harness has only controller_step). */
-int loop_p_star_table(const double *table, long rows, double *p_table, char *err, size_t errlen);
+int loop_p_star_table(const scenario_t *sc, const double *table, long rows, double *p_table, char *err,
+                      size_t errlen);
 
 /* Runs `rows` periods over `table` (REFERENCE_COLS doubles per row, row k at k * control_period);
  * with p_table (from loop_p_star_table; NULL: none) each period calls controller_law with the row's

@@ -73,6 +73,21 @@ static int check_bounds(const scenario_key_t *k, const double *v) {
   return 0;
 }
 
+/* the longest list of numbers a key takes */
+#define SCENARIO_MAX_VALUES (3 * MODEL_N + SCENARIO_P_CAP + SCENARIO_PLANT_P_CAP)
+
+void scenario_default_parameters(scenario_t *s) {
+#if MODEL_P_SIZE > 0
+  static const double p[] = MODEL_P_NOMINAL;
+  memcpy(s->p, p, sizeof p);
+#endif
+#if MODEL_PLANT_P_SIZE > 0
+  static const double plant_p[] = MODEL_PLANT_P_NOMINAL;
+  memcpy(s->plant_p, plant_p, sizeof plant_p);
+#endif
+  (void)s;
+}
+
 int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   double substeps = 0.0;
   scenario_key_t keys[] = {
@@ -98,6 +113,12 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
       {"jitter", 0, 1, &s->jitter, 0, 1},
       {"log_every", 0, 1, &s->log_every, 1, 1e12},
       {"p_star_table", 0, 1, &s->p_star_table, 0, 1},
+#if MODEL_P_SIZE > 0
+      {"p", 0, MODEL_P_SIZE, s->p, 0, 1e12},
+#endif
+#if MODEL_PLANT_P_SIZE > 0
+      {"plant_p", 0, MODEL_PLANT_P_SIZE, s->plant_p, 0, 1e12},
+#endif
   };
   enum { NKEYS = sizeof keys / sizeof keys[0] };
   int seen[NKEYS] = {0};
@@ -109,6 +130,7 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   s->seed = 1.0;
   s->friction_step2_scale = 1.0;
   s->log_every = 1.0;
+  scenario_default_parameters(s);
   f = fopen(path, "r");
   if (f == NULL) {
     snprintf(err, errlen, "%s: cannot open the scenario file (%s)", path, strerror(errno));
@@ -116,7 +138,7 @@ int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen) {
   }
   while ((rc = read_line(f, buf, sizeof buf, &line, path, err, errlen)) == 1) {
     char *text = trim(buf), *eq, *key, *value;
-    double v[3 * MODEL_N];
+    double v[SCENARIO_MAX_VALUES];
     if (*text == '\0' || *text == '#') continue;
     eq = strchr(text, '=');
     if (eq == NULL) {

@@ -11,6 +11,9 @@
 #define HARNESS_ERR 512
 #define SCENARIO_FORMAT "uwcodegen-scenario-1"
 #define REFERENCE_COLS (1 + 3 * MODEL_N + 3)   /* t, q_d, qd_d, qdd_d, p_d (x, y, z) */
+/* arrays of runtime parameters keep at least one element (C99 has no empty arrays) */
+#define SCENARIO_P_CAP (MODEL_P_SIZE > 0 ? MODEL_P_SIZE : 1)
+#define SCENARIO_PLANT_P_CAP (MODEL_PLANT_P_SIZE > 0 ? MODEL_PLANT_P_SIZE : 1)
 
 typedef struct {
   double control_period;        /* s */
@@ -36,6 +39,9 @@ typedef struct {
   double log_every;             /* write every k-th period to the output (1: all) */
   double p_star_table;          /* 1: P* of every reference row from a table made before the loop
                                    (reference_load), controller_law each period; 0: controller_step */
+  double p[SCENARIO_P_CAP];     /* the controller's runtime parameters (MODEL_P_SIZE; default nominal) */
+  double plant_p[SCENARIO_PLANT_P_CAP];   /* the plant's true coefficients (MODEL_PLANT_P_SIZE; default the
+                                             scenario's, the header's PLANT_P_NOMINAL) */
 } scenario_t;
 
 typedef struct {
@@ -45,6 +51,8 @@ typedef struct {
   char buf[HARNESS_MAX_LINE];
 } reference_t;
 
+/* Sets p and plant_p to the header's nominal values (scenario_read does it before reading). */
+void scenario_default_parameters(scenario_t *s);
 /* 0 on success; on failure -1 with a message in err. */
 int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen);
 int reference_open(reference_t *r, const char *path, char *err, size_t errlen);

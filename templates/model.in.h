@@ -69,6 +69,19 @@ typedef casadi_real {{ name }}_real;
 #define {{ prefix }}_MODE_{{ m.name }} { {{ m.initialiser }} }
 {% endfor %}
 
+{% for title, macro, block in [("Runtime parameters p: the input p of every function whose value depends on them (firmware may change them between calls)", "P", params), ("Plant parameters: the input p of the simulation plant functions, its true coefficients (defaults: the scenario's)", "PLANT_P", plant_params)] %}
+{% if block %}
+/* {{ title }}.
+ * index: name [unit] nominal
+{% for e in block.entries %}
+ *   {{ e.index }}: {{ e.name }} [{{ e.unit }}] {{ e.nominal }}{{ (" (" ~ e.doc ~ ")") if e.doc }}
+{% endfor %}
+ */
+#define {{ prefix }}_{{ macro }}_SIZE {{ block.size }}
+#define {{ prefix }}_{{ macro }}_NOMINAL { {{ block.nominal }} }
+
+{% endif %}
+{% endfor %}
 /* header line of the reference table the closed-loop harness reads (units in brackets) */
 #define {{ prefix }}_REFERENCE_HEADER "{{ reference_header }}"
 {% from "signature.in.jinja" import flat_signature %}

@@ -61,7 +61,7 @@
         <interface>
           <inputVars>
 {% for p in controller.inputs %}
-            <variable name="{{ p.name }}">{{ array_type(p) }}{% if p.initial %}<initialValue><arrayValue>{% for _ in range(p.numel) %}<value><simpleValue value="1.0"/></value>{% endfor %}</arrayValue></initialValue>{% endif %}<documentation><xhtml:p>{{ p.doc }}</xhtml:p></documentation></variable>
+            <variable name="{{ p.name }}">{{ array_type(p) }}{% if p.initial %}<initialValue><arrayValue>{% for v in p["values"] %}<value><simpleValue value="{{ v }}"/></value>{% endfor %}</arrayValue></initialValue>{% endif %}<documentation><xhtml:p>{{ p.doc }}</xhtml:p></documentation></variable>
 {% endfor %}
             <variable name="u_limit"><type><{{ real }}/></type><initialValue><simpleValue value="0.0"/></initialValue></variable>
             <variable name="reset"><type><BOOL/></type><initialValue><simpleValue value="FALSE"/></initialValue></variable>

@@ -26,7 +26,9 @@ from ..paths import UsageError
 from ..progress import QUIET, Progress
 from ..simulation.harness import prepare_loop
 from . import library
-from .spec import Spec, draws, mode_run, scenario_values
+from ..description.parameters import plant_entries, plant_vector
+from ..model.plant import holding_current_function
+from .spec import Spec, draws, mode_run, runtime_values, scenario_values, spec_setup
 
 TABLE = "campaign.parquet"
 MANIFEST = "campaign.json"
@@ -71,15 +73,35 @@ def _reference(path: str) -> np.ndarray:
     return np.load(path)
 
 
-def run_batch(ctx: Context, rows: list[dict]) -> list[dict]:
-    """The task: each run of ``rows`` through the library; returns the rows with their results."""
-    lib, ref = library.load(ctx.library), _reference(ctx.reference)
+@lru_cache(maxsize=4)
+def _holding(setup: Setup):
+    """The current that holds the plant at rest, as a function of (q0, the plant's p)."""
+    return holding_current_function(setup.arm, setup.scenario, plant_entries(setup))
+
+
+def initial_state(ctx: Context, plant_p: list[float]) -> np.ndarray:
+    """The loop's initial state for a run's plant coefficients: at rest on the reference's first
+    point, held there by the current these coefficients need (the context's x0 for the defaults)."""
     x0 = np.array(ctx.x0)
+    if plant_p == plant_vector(ctx.setup):
+        return x0
+    n = ctx.setup.arm.n
+    x0[2 * n:] = np.array(_holding(ctx.setup)(x0[:n], plant_p)).ravel()
+    return x0
+
+
+def run_batch(ctx: Context, rows: list[dict]) -> list[dict]:
+    """The task: each run of ``rows`` through the library; returns the rows with their results.
+    A row may carry runtime parameters (``spec.runtime_values``): ``plant.<entry>``, the
+    ``plant.*_scale`` factors and ``controller.<field>`` (the context's setup must have them
+    runtime: ``spec.spec_setup``)."""
+    lib, ref = library.load(ctx.library), _reference(ctx.reference)
     out = []
     for row in rows:
         setup, faults = scenario_values(ctx.setup, row)
+        p, plant_p = runtime_values(ctx.setup, row)
         start = time.perf_counter()
-        result = lib.run(ref, setup, mode_run(row["mode"]), x0, faults)
+        result = lib.run(ref, setup, mode_run(row["mode"]), initial_state(ctx, plant_p), faults, p, plant_p)
         out.append({**row, **result, "wall_s": time.perf_counter() - start})
     return out
 
@@ -169,6 +191,7 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
+    setup = spec_setup(setup, spec)
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
     done = done_runs(out) if (out / PARTS).is_dir() else {}

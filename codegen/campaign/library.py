@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..description.parameters import controller_vector, plant_vector
 from ..description.settings import Setup
 from ..simulation.closed_loop import Run, voltage_limit
 from ..simulation.faults import Faults
@@ -24,7 +25,7 @@ ERR_LEN = 512
 SUMMARY_FIELDS = ("max_mm", "median_mm", "max_abs_u_V", "saturated_s", "finite", "diverged_at_s", "periods")
 
 
-def _scenario_type(n: int):
+def _scenario_type(n: int, p_size: int = 0, plant_p_size: int = 0):
     class Scenario(ctypes.Structure):
         _fields_ = [("control_period", ctypes.c_double), ("plant_substeps", ctypes.c_int),
                     ("friction_step_time", ctypes.c_double), ("friction_step_scale", ctypes.c_double),
@@ -33,7 +34,8 @@ def _scenario_type(n: int):
                    (name, ctypes.c_double) for name in (
                        "seed", "noise_x2", "noise_current", "encoder_counts", "payload_mass", "payload_time",
                        "friction_step2_time", "friction_step2_scale", "voltage_limit", "stuck_start",
-                       "stuck_periods", "jitter", "log_every", "p_star_table")]
+                       "stuck_periods", "jitter", "log_every", "p_star_table")] + [
+                   ("p", ctypes.c_double * max(p_size, 1)), ("plant_p", ctypes.c_double * max(plant_p_size, 1))]
     return Scenario
 
 
@@ -48,10 +50,14 @@ class Library:
     n: int
     scenario_type: type
     reference_cols: int
+    p_size: int = 0
+    plant_p_size: int = 0
 
-    def run(self, reference: np.ndarray, setup: Setup, run: Run, x0: np.ndarray, faults: Faults) -> dict:
+    def run(self, reference: np.ndarray, setup: Setup, run: Run, x0: np.ndarray, faults: Faults,
+            p=None, plant_p=None) -> dict:
         """One closed loop over ``reference`` (rows of the reference table); returns the summary
-        numbers (``SUMMARY_FIELDS``; finite as a bool). The friction step is the setup's scenario's."""
+        numbers (``SUMMARY_FIELDS``; finite as a bool). The friction step is the setup's scenario's;
+        ``p`` / ``plant_p``: the runtime parameters of the controller and the plant (default nominal)."""
         c = setup.controller
         sc = self.scenario_type()
         sc.control_period = c.control_period
@@ -66,6 +72,12 @@ class Library:
         sc.voltage_limit = voltage_limit(c, faults)
         sc.log_every = 1.0
         sc.p_star_table = 1.0 if c.load_from == "table" else 0.0
+        for name, values, size in (("p", p, self.p_size), ("plant_p", plant_p, self.plant_p_size)):
+            default = controller_vector(setup) if name == "p" else plant_vector(setup)
+            values = default if values is None else [float(v) for v in values]
+            if len(values) != size:
+                raise ValueError(f"{name}: {len(values)} values for the library's {size}")
+            getattr(sc, name)[:size] = values
         reference = np.ascontiguousarray(reference, dtype=np.float64)
         work = np.empty(len(reference) * (1 + self.n))
         out, err = Summary(), ctypes.create_string_buffer(ERR_LEN)
@@ -85,11 +97,11 @@ def load(path: str) -> Library:
     """The library at ``path``, loaded once per process and checked against this module's types."""
     dll = ctypes.CDLL(str(Path(path).resolve()))
     dll.uwh_abi.restype = ctypes.c_long
-    dll.uwh_abi.argtypes = [ctypes.POINTER(ctypes.c_long)] * 4
-    sizes = [ctypes.c_long() for _ in range(4)]
+    dll.uwh_abi.argtypes = [ctypes.POINTER(ctypes.c_long)] * 6
+    sizes = [ctypes.c_long() for _ in range(6)]
     n = dll.uwh_abi(*(ctypes.byref(s) for s in sizes))
-    scenario_size, summary_size, reference_cols, is_double = (s.value for s in sizes)
-    scenario_type = _scenario_type(n)
+    scenario_size, summary_size, reference_cols, is_double, p_size, plant_p_size = (s.value for s in sizes)
+    scenario_type = _scenario_type(n, p_size, plant_p_size)
     if (scenario_size, summary_size) != (ctypes.sizeof(scenario_type), ctypes.sizeof(Summary)) or not is_double:
         raise RuntimeError(f"{path}: scenario/summary sizes {scenario_size}/{summary_size} B (double model "
                            f"{bool(is_double)}) do not match this uwcodegen's {ctypes.sizeof(scenario_type)}/"
@@ -97,4 +109,4 @@ def load(path: str) -> Library:
     dll.uwh_run.restype = ctypes.c_int
     dll.uwh_run.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_long, ctypes.c_void_p, ctypes.c_double,
                             ctypes.POINTER(ctypes.c_double), ctypes.c_void_p, ctypes.c_char_p, ctypes.c_long]
-    return Library(dll, n, scenario_type, reference_cols)
+    return Library(dll, n, scenario_type, reference_cols, p_size, plant_p_size)

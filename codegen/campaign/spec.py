@@ -2,9 +2,14 @@
 
 A spec names the controller modes, the scenario (an optional trajectory file and a shortened
 duration), the campaign seed and sampling, and one distribution per parameter. Only parameters
-the C harness reads at run time can be swept (``PARAMETERS``: the scenario file's fields); the
-plant's fluid coefficients are baked into the generated ``plant_step`` when the C is generated, so
-a spec naming them is refused with the list of what is supported.
+the C harness reads at run time can be swept: the scenario file's fields (``PARAMETERS``), the
+plant's true coefficients (``plant.<entry>`` for every fluid and drive entry of
+``description.parameters``, absolute values, and the factors ``plant.fluid_scale``,
+``plant.drag_scale``, ``plant.added_mass_scale`` on the file's values) and the controller's settings
+(``controller.k_p`` ...). A campaign that sweeps ``plant.*`` generates its plant with every fluid and
+drive coefficient as a runtime input, one that sweeps ``controller.*`` its controller with those
+settings as runtime inputs (``spec_setup``): one build serves every draw. Link masses and the
+friction speed stay baked.
 
 Draws are reproducible whatever runs them: Latin hypercube strata are computed over the whole
 campaign from the campaign seed, plain random draws from ``default_rng([seed, draw])``, and each
@@ -22,6 +27,7 @@ from statistics import NormalDist
 
 import numpy as np
 
+from ..description import parameters as rt
 from ..description.schema import ArmFileError, Table, duplicate_key
 from ..description.settings import Setup
 from ..simulation.closed_loop import RUNS, Run
@@ -58,8 +64,65 @@ PARAMETERS = {
     "stuck_start": Parameter("s", 0.0, 1e9, False, "measurements frozen from here"),
     "stuck_periods": Parameter("periods", 0.0, 1e12, True, "for this many control periods (0: never)"),
 }
+SCALES = {"plant.fluid_scale": "drag coefficients, added masses and inertias x this (default the scenario's "
+                                   "plant_fluid_scale)",
+          "plant.drag_scale": "drag coefficients x this (on top of fluid_scale)",
+          "plant.added_mass_scale": "added masses and inertias x this (on top of fluid_scale)"}
+COEFFICIENT_HI = 1e12      # the harness's bound on a runtime parameter (c_harness/scenario.c)
 NOT_RUNTIME = ("plant_fluid_scale", "fluid_scale", "fluid", "drag", "added_mass", "cd_transverse", "cd_axial",
                "density", "mass", "friction_speed")
+
+
+def parameter(name: str) -> Parameter | None:
+    """What a spec may sweep: a harness field, a plant coefficient (plant.<entry>), a factor
+    (plant.*_scale) or a controller setting (controller.<field>); None for anything else."""
+    if name in PARAMETERS:
+        return PARAMETERS[name]
+    if name in SCALES:
+        return Parameter("-", 0.0, 1e3, False, SCALES[name])
+    target = name.removeprefix("plant.") if name.startswith("plant.") else name
+    try:
+        kind, _, field = rt.parse(target)
+    except ValueError:
+        return None
+    if (kind == "controller") == name.startswith("plant.") or field not in rt.UNITS:
+        return None
+    return Parameter(rt.UNITS[field], 0.0, COEFFICIENT_HI, False, f"the {'plant' if kind != 'controller' else ''}"
+                     f"{' ' if kind != 'controller' else ''}{target}")
+
+
+def model_names(setup: Setup) -> list[str]:
+    """The plant.* and controller.* parameters this arm has."""
+    fluid = setup.arm.has_fluid
+    names = ["plant." + n for n in rt.all_names(setup.arm.n, fluid, controller=False)]
+    names += list(SCALES) if fluid else []
+    return names + [f"controller.{f}" for f in rt.CONTROLLER_FIELDS]
+
+
+def spec_setup(setup: Setup, spec: "Spec") -> Setup:
+    """The setup a campaign builds: the plant's coefficients runtime when it sweeps plant.*, the
+    controller's settings runtime when it sweeps controller.*."""
+    if any(n.startswith("plant.") for n in spec.params):
+        setup = rt.with_plant_runtime(setup)
+    fields = [n.removeprefix("controller.") for n in spec.params if n.startswith("controller.")]
+    return rt.with_controller_runtime(setup, fields) if fields else setup
+
+
+def runtime_values(setup: Setup, row: dict) -> tuple[list[float], list[float]]:
+    """The controller's p and the plant's p of one run (``setup`` as ``spec_setup`` made it):
+    defaults, the plant's fluid entries x plant.fluid_scale (instead of the scenario's
+    plant_fluid_scale) x plant.drag_scale or plant.added_mass_scale, then absolute plant.<entry>
+    and controller.<field> values."""
+    p = [float(row.get(e.name, e.nominal)) for e in rt.entries(setup.arm, setup.controller)]
+    fluid = float(row.get("plant.fluid_scale", setup.scenario.plant_fluid_scale))
+    drag, added = float(row.get("plant.drag_scale", 1.0)), float(row.get("plant.added_mass_scale", 1.0))
+    plant = []
+    for e in rt.entries(setup.arm, names=[x.name for x in rt.plant_entries(setup)]):     # the file's values
+        value = e.nominal
+        if e.kind == "link":
+            value *= fluid * (drag if e.field in rt.DRAG_FIELDS else added)
+        plant.append(float(row.get("plant." + e.name, value)))
+    return p, plant
 DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "choice", "fixed")
 MODE_NAMES = {r.name: r for r in RUNS}
 
@@ -110,7 +173,7 @@ class Spec:
 
 def _distribution(t: Table, name: str, value) -> Distribution | None:
     field = t.field(name)
-    p = PARAMETERS[name]
+    p = parameter(name)
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return Distribution("fixed", (float(value),))
     if not isinstance(value, dict):
@@ -176,14 +239,18 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     s.done()
     ptable = t.table("param", {})
     params = {}
+    known = model_names(setup)
     for name in sorted(ptable.data):
         ptable.used.add(name)
-        if name not in PARAMETERS:
-            why = (" (fluid coefficients, masses and plant friction speed are baked into the generated plant_step "
-                   "when the C is generated: change them in the arm file and generate again)"
+        if name not in PARAMETERS and name not in known:
+            why = (" (a plant's fluid coefficient is plant.<entry>, e.g. plant.link[0].fluid.cd_transverse, or a "
+                   "factor plant.fluid_scale; link masses and the friction speed are baked into the generated "
+                   "plant_step: change them in the arm file and generate again)"
                    if any(name.startswith(w) or w in name for w in NOT_RUNTIME) else "")
             ptable.error(name, "a parameter the C harness reads at run time" + why + "; supported: "
-                         + ", ".join(PARAMETERS))
+                         + ", ".join(PARAMETERS) + ", plant.fluid_scale, plant.drag_scale, plant.added_mass_scale, "
+                         f"plant.<entry> ({known[0] if known else ''} ...), controller.<"
+                         + "|".join(rt.CONTROLLER_FIELDS) + ">")
             continue
         dist = _distribution(ptable, name, ptable.data[name])
         if dist is not None:
@@ -223,7 +290,7 @@ def draws(spec: Spec) -> dict[str, np.ndarray]:
     out = {}
     for j, (name, dist) in enumerate(spec.params.items()):
         values = np.array([dist.value(x) for x in u[:, j]])
-        out[name] = np.rint(values) if PARAMETERS[name].integer else values
+        out[name] = np.rint(values) if parameter(name).integer else values
     out["seed"] = np.array([int(np.random.default_rng([spec.seed, i, SEED_STREAM]).integers(1, MAX_FAULT_SEED))
                             for i in range(spec.runs)], dtype=np.int64)
     return out
@@ -231,7 +298,7 @@ def draws(spec: Spec) -> dict[str, np.ndarray]:
 
 def check_draws(spec: Spec, values: dict) -> None:
     for name in spec.params:
-        p, v = PARAMETERS[name], values[name]
+        p, v = parameter(name), values[name]
         if v.min() < p.lo or v.max() > p.hi:
             raise ArmFileError(f"{spec.path}: field 'param.{name}': draws reach [{v.min():g}, {v.max():g}] outside "
                                f"[{p.lo:g}, {p.hi:g}] {p.unit}: narrow the distribution (normal: give low and high)")

@@ -98,6 +98,7 @@ class Arm:
     source: str               # file it came from
     sha256: str = ""          # of the arm file's bytes (of the canonical JSON for a dict)
     drag_method: str = "closed_form"   # transverse drag integral: "closed_form" (exact to ~1e-8, ~1e-6 in float) or the paper's "slices"
+    runtime: tuple[str, ...] = ()      # entries of the runtime parameter vector p (description.parameters)
 
     @property
     def n(self) -> int:
@@ -105,7 +106,9 @@ class Arm:
 
     @property
     def has_fluid(self) -> bool:
-        return self.fluid is not None and self.fluid.density > 0.0
+        # a runtime density (a CasADi symbol, declared only where the file's density is > 0) counts
+        density = None if self.fluid is None else self.fluid.density
+        return density is not None and (not isinstance(density, (int, float)) or density > 0.0)
 
     @property
     def prismatic(self) -> tuple[bool, ...]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
+from .parameters import read_runtime
 from .schema import REQUIRED, ArmFileError, Table, duplicate_key
 from .settings import Setup, read_controller, read_scenario
 
@@ -68,6 +69,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     tool_std = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))
+    runtime, controller_runtime = read_runtime(top.table("parameters", {}), len(rows), fluid)
     top.done()
     read_drive(Table(dict(drive_tab), "drive", source, top.errors))  # validate defaults once, even if overridden
     dh = [_dh(t) for t in rows]
@@ -79,8 +81,8 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     tool = tuple(float(x) for x in (frames[-1] @ np.array([*tool_std, 1.0]))[:3])
     top.check()                                   # every error of the file at once
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
-    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest, drag_method)
-    return Setup(arm, controller, scenario)
+    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest, drag_method, runtime)
+    return Setup(arm, replace(controller, runtime=controller_runtime), scenario)
 
 
 # -- sections -------------------------------------------------------------------------------

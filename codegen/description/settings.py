@@ -24,6 +24,7 @@ class Controller:
     voltage_limit: float      # V, |u| clamp; math.inf for none
     load_from: str            # P*: "reference" (q_d, qd_d, qdd_d), "measured" (q, x2/i_p, qdd_d), or
                               # "table": the reference's, from a table made before the run (controller_law)
+    runtime: tuple[str, ...] = ()   # controller.* entries of the runtime parameter vector p
 
 
 # where the controller's load P* comes from (model.drives.controller_step, controller_law)
@@ -63,6 +64,8 @@ class Setup:
     scenario: Scenario
     # URDF arms: link name -> the drag cylinder derived from its collision geometry (geometry.py)
     derived: dict = field(default_factory=dict, compare=False)
+    # entries of the plant's own runtime vector (its true coefficients); None: the arm's entries
+    plant_runtime: tuple[str, ...] | None = None
 
 
 def read_controller(t: Table) -> Controller:

@@ -27,6 +27,7 @@ import numpy as np
 
 from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
+from .parameters import read_runtime
 from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
 from .schema import ArmFileError, Table
 from .settings import Setup, read_controller, read_scenario
@@ -214,6 +215,7 @@ def load_urdf(path, hydro=None) -> Setup:
     tool_tip = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))
+    runtime, controller_runtime = read_runtime(top.table("parameters", {}), len(moving), fluid)
     top.done()
     try:
         reduced = _reduce(robot, moving, base, tip, lock_values, source, _resolver(path))
@@ -245,8 +247,8 @@ def load_urdf(path, hydro=None) -> Setup:
     top.check()
     tool = tuple(float(x) for x in (reduced.tip_transform @ np.array([*tool_tip, 1.0]))[:3])
     digest = hashlib.sha256(path.read_bytes() + raw).hexdigest()
-    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest, drag_method)
-    return replace(Setup(arm, controller, scenario), derived=derived)
+    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest, drag_method, runtime)
+    return replace(Setup(arm, replace(controller, runtime=controller_runtime), scenario), derived=derived)
 
 
 class _Reduced(list):

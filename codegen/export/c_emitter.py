@@ -15,7 +15,7 @@ from .ir import Kernel, Op, UnsupportedOperation
 C_OPS = {
     "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}", "div": "{0} / {1}", "inv": "{one} / {0}", "neg": "-{0}",
     "sq": "{0} * {0}", "twice": "{two} * {0}",
-    "sqrt": "sqrt{f}({0})", "log": "log{f}({0})", "sin": "sin{f}({0})", "cos": "cos{f}({0})", "tanh": "tanh{f}({0})",
+    "sqrt": "sqrt{f}({0})", "log": "log{f}({0})", "exp": "exp{f}({0})", "sin": "sin{f}({0})", "cos": "cos{f}({0})", "tanh": "tanh{f}({0})",
     "fabs": "fabs{f}({0})",
     # sign(0) = 0 and sign(NaN) = NaN, as CasADi; fmax/fmin: the non-NaN operand wins, y on a tie
     # (x86-64 libm's maxsd/minsd), without a libm call

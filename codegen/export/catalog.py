@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..description.model import Arm
+from ..description.parameters import entries as setup_entries, plant_entries
 from ..description.settings import Setup
 from ..model.drives import (controller_law, controller_step, observer_function, pid_function, reference_load_function,
                             sacd_function)
@@ -19,18 +20,32 @@ VEHICLE = (Port("v0", "m/s", "base (vehicle) linear velocity, frame 0; 0 if fixe
 TAU = Port("tau", "N m | N", "joint torques (revolute) | forces (prismatic)")
 
 
-def model_exports(arm: Arm) -> list[Export]:
-    """Inverse dynamics, mass matrix, bias, forward dynamics and gripper position."""
+P = Port("p", "per entry", "runtime parameters: entries, units and nominal values under 'Runtime parameters p' above")
+PLANT_P = Port("p", "per entry", "the plant's true coefficients: entries and defaults under 'Plant parameters' above")
+
+
+def with_p(f: ca.Function, ports: tuple, port: Port = P) -> tuple:
+    """The documented inputs, and ``p`` when the function takes it (it depends on a runtime entry)."""
+    return (*ports, port) if f.n_in() == len(ports) + 1 and f.name_in()[-1] == "p" else ports
+
+
+def _export(f: ca.Function, summary: str, inputs: tuple, outputs: tuple, port: Port = P, **kw) -> Export:
+    return Export(f, summary, with_p(f, inputs, port), outputs, **kw)
+
+
+def model_exports(arm: Arm, entries=None) -> list[Export]:
+    """Inverse dynamics, mass matrix, bias, forward dynamics and gripper position (``entries``:
+    the layout of p, default the arm's)."""
     return [
-        Export(inverse_dynamics(arm), "underwater inverse dynamics tau(q, qd, qdd) (recursive Newton-Euler)",
-               (Q, QD, QDD, *VEHICLE), (TAU,)),
-        Export(mass_matrix(arm), "joint-space mass matrix M = d tau / d qdd, incl. added fluid mass",
-               (Q, QD, *VEHICLE), (Port("M", "kg m^2 | kg m | kg", "mass matrix, symmetric"),)),
-        Export(bias(arm), "bias h = tau(q, qd, 0): Coriolis, gravity, buoyancy, drag",
-               (Q, QD, *VEHICLE), (Port("h", "N m | N", "bias torques / forces"),)),
-        Export(forward_dynamics(arm), "forward dynamics qdd = M^-1 (tau - h)",
-               (Q, QD, Port("tau", "N m | N", "applied joint torques / forces"), *VEHICLE),
-               (Port("qdd", "rad/s^2 | m/s^2", "joint accelerations"),)),
+        _export(inverse_dynamics(arm, entries), "underwater inverse dynamics tau(q, qd, qdd) (recursive Newton-Euler)",
+                (Q, QD, QDD, *VEHICLE), (TAU,)),
+        _export(mass_matrix(arm, entries), "joint-space mass matrix M = d tau / d qdd, incl. added fluid mass",
+                (Q, QD, *VEHICLE), (Port("M", "kg m^2 | kg m | kg", "mass matrix, symmetric"),)),
+        _export(bias(arm, entries), "bias h = tau(q, qd, 0): Coriolis, gravity, buoyancy, drag",
+                (Q, QD, *VEHICLE), (Port("h", "N m | N", "bias torques / forces"),)),
+        _export(forward_dynamics(arm, entries), "forward dynamics qdd = M^-1 (tau - h)",
+                (Q, QD, Port("tau", "N m | N", "applied joint torques / forces"), *VEHICLE),
+                (Port("qdd", "rad/s^2 | m/s^2", "joint accelerations"),)),
         Export(gripper_position(arm), "gripper point position (forward kinematics)",
                (Q,), (Port("p", "m", "gripper point in the base frame"),)),
     ]
@@ -55,9 +70,10 @@ def drive_exports(setup: Setup) -> list[Export]:
     """The per-drive laws, the controller a firmware engineer calls each period, and the plant."""
     arm, c, sc = setup.arm, setup.controller, setup.scenario
     n = arm.n
-    batch, lane = plant_step_batch(arm, sc, BATCH_LANES)
+    plant = plant_entries(setup)
+    batch, lane = plant_step_batch(arm, sc, BATCH_LANES, plant)
     return [
-        Export(controller_step(arm, c),
+        _export(controller_step(arm, c),
                f"one control period ({c.control_period:g} s): computed load, observers, PID, SACD",
                (Port("q", "rad | m", "measured joint (output shaft) positions"), X2, CURRENT, *REFS,
                 Port("state", "-", f"controller state: x2_hat [{n}] rad/s, d_f [{n}] rad/s^2, "
@@ -68,7 +84,7 @@ def drive_exports(setup: Setup) -> list[Export]:
                (Port("u", "V", "amplifier input voltages"),
                 Port("state_next", "-", "controller state for the next period (same layout)"),
                 P_STAR, P_HAT)),
-        Export(controller_law(arm, c),
+        _export(controller_law(arm, c),
                "controller_step with the load P* given (a table of the reference's P*, computed ahead by "
                "reference_load): observers, PID, SACD without the inverse dynamics",
                (Port("q", "rad | m", "measured joint (output shaft) positions"), X2, CURRENT, *REFS,
@@ -77,40 +93,41 @@ def drive_exports(setup: Setup) -> list[Export]:
                 Port("u_limit", "V", "amplifier input limit, as controller_step")),
                (Port("u", "V", "amplifier input voltages"),
                 Port("state_next", "-", "controller state for the next period (same layout)"), P_HAT)),
-        Export(reference_load_function(arm), "load at the rotor of a reference motion, P* = rnea / i_p "
+        _export(reference_load_function(arm, c), "load at the rotor of a reference motion, P* = rnea / i_p "
                "(the table controller_law reads)", REFS, (P_STAR,)),
-        Export(observer_function(arm, c), "diagnostic observer (eq. 3, convergent signs), one period",
+        _export(observer_function(arm, c), "diagnostic observer (eq. 3, convergent signs), one period",
                (X2, CURRENT, P_STAR, Port("x2_hat", "rad/s", "observer speed estimate"),
                 Port("d_f", "rad/s^2", "filtered switching term d_hat")),
                (Port("x2_hat_next", "rad/s", "next speed estimate"),
                 Port("d_f_next", "rad/s^2", "next filtered switching term"), P_HAT)),
-        Export(sacd_function(arm), "SACD voltage, eq. (6), plus back-EMF and rotor-inertia terms if extended",
+        _export(sacd_function(arm, c), "SACD voltage, eq. (6), plus back-EMF and rotor-inertia terms if extended",
                (Port("u_hat", "V", "PID (nominal drive) input"), X2, P_STAR, P_HAT, REFS[2],
                 Port("extended", "-", "1: also cancel back-EMF and rotor inertia, 0: eq. (6) as printed")),
                (Port("u", "V", "amplifier input voltages"),)),
-        Export(pid_function(arm, c), f"PID on the {c.pid_angle} angle error",
+        _export(pid_function(arm, c), f"PID on the {c.pid_angle} angle error",
                (Port("q", "rad | m", "measured joint positions"), X2, REFS[0], REFS[1],
                 Port("integral", "rad s", "integral of the angle error so far")),
                (Port("u_hat", "V", "PID voltage"), Port("integral_next", "rad s", "updated integral"))),
-        Export(plant_step(arm, sc), f"plant (true arm + drives), one {sc.plant_integrator} step with the voltage held",
+        _export(plant_step(arm, sc, entries=plant), f"plant (true arm + drives), one {sc.plant_integrator} step with the voltage held",
                (Port("x", "-", f"plant state: q [{n}] rad | m, qd [{n}] rad/s | m/s, I [{n}] A"),
                 Port("u", "V", "amplifier input voltages"),
                 Port("friction_scale", "-", "multiplies k_v and M_fr (1 before the friction step)"),
                 Port("dt", "s", "step"),
                 Port("payload", "kg", "point mass held at the gripper point (0: none)")),
-               (Port("x_next", "-", "plant state after dt"),), simulation_only=True),
-        Export(plant_step(arm, sc, with_payload=False),
+               (Port("x_next", "-", "plant state after dt"),), PLANT_P, simulation_only=True),
+        _export(plant_step(arm, sc, with_payload=False, entries=plant),
                f"plant_step without the payload input and its terms ({sc.plant_integrator})",
                (Port("x", "-", "plant state, as plant_step"), Port("u", "V", "amplifier input voltages"),
                 Port("friction_scale", "-", "multiplies k_v and M_fr"), Port("dt", "s", "step")),
-               (Port("x_next", "-", "plant state after dt"),), simulation_only=True),
-        Export(batch, f"{BATCH_LANES} independent plants per call (campaigns): row l is plant_step_unloaded of "
+               (Port("x_next", "-", "plant state after dt"),), PLANT_P, simulation_only=True),
+        _export(batch, f"{BATCH_LANES} independent plants per call (campaigns): row l is plant_step_unloaded of "
                "row l; stored column-major, element i of lane l at [i * lanes + l] (SIMD across lanes)",
                (Port("x", "-", "plant states, one row per lane (q, qd, I as plant_step)"),
                 Port("u", "V", "amplifier input voltages, one row per lane"),
                 Port("friction_scale", "-", "per lane: multiplies k_v and M_fr"), Port("dt", "s", "per lane: step")),
-               (Port("x_next", "-", "plant states after dt, one row per lane"),), simulation_only=True,
-               lane_function=lane),
+               (Port("x_next", "-", "plant states after dt, one row per lane"),),
+               Port("p", "per entry", "per lane: the plant's true coefficients ('Plant parameters' above), one row per lane"),
+               simulation_only=True, lane_function=lane),
         Export(measure(arm), "sensors: plant state -> measurements",
                (Port("x", "-", "plant state (q, qd, I), as plant_step"),),
                (Port("q", "rad | m", "joint positions"), X2, CURRENT)),
@@ -119,4 +136,4 @@ def drive_exports(setup: Setup) -> list[Export]:
 
 def all_exports(setup: Setup) -> list[Export]:
     """Everything generated for an arm and its controller settings."""
-    return model_exports(setup.arm) + drive_exports(setup)
+    return model_exports(setup.arm, setup_entries(setup.arm, setup.controller)) + drive_exports(setup)

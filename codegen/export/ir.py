@@ -16,7 +16,7 @@ import casadi as ca
 OPCODES = {
     ca.OP_ADD: ("add", 2), ca.OP_SUB: ("sub", 2), ca.OP_MUL: ("mul", 2), ca.OP_DIV: ("div", 2),
     ca.OP_NEG: ("neg", 1), ca.OP_INV: ("inv", 1), ca.OP_SQ: ("sq", 1), ca.OP_TWICE: ("twice", 1), ca.OP_SQRT: ("sqrt", 1),
-    ca.OP_LOG: ("log", 1), ca.OP_SIN: ("sin", 1), ca.OP_COS: ("cos", 1), ca.OP_TANH: ("tanh", 1), ca.OP_FABS: ("fabs", 1),
+    ca.OP_LOG: ("log", 1), ca.OP_EXP: ("exp", 1), ca.OP_SIN: ("sin", 1), ca.OP_COS: ("cos", 1), ca.OP_TANH: ("tanh", 1), ca.OP_FABS: ("fabs", 1),
     ca.OP_SIGN: ("sign", 1), ca.OP_FMAX: ("fmax", 2), ca.OP_FMIN: ("fmin", 2),
     ca.OP_LT: ("lt", 2), ca.OP_LE: ("le", 2), ca.OP_EQ: ("eq", 2), ca.OP_NE: ("ne", 2),
     ca.OP_NOT: ("not", 1), ca.OP_AND: ("and", 2), ca.OP_OR: ("or", 2),

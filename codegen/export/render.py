@@ -20,6 +20,7 @@ import jinja2
 
 from ..version import __version__
 from ..description.model import Arm, joint_units
+from ..description.parameters import entries as setup_entries, plant_entries
 from ..description.settings import Setup
 from ..model.drives import MODES
 from ..paths import DEFAULT_ARM, TEMPLATES
@@ -91,6 +92,15 @@ def _joints_view(arm: Arm) -> list[dict]:
             for i, (link, u) in enumerate(zip(arm.links, map(joint_units, arm.links)))]
 
 
+def _params_view(entries, real: str) -> dict | None:
+    """The header's block of a runtime parameter vector (None without entries)."""
+    if not entries:
+        return None
+    return dict(size=len(entries), nominal=", ".join(c_literal(e.nominal, real) for e in entries),
+                entries=[dict(index=k, name=e.name, unit=e.unit, nominal=repr(e.nominal), doc=e.doc)
+                         for k, e in enumerate(entries)])
+
+
 def environment(autoescape: bool = False) -> jinja2.Environment:
     """The templates of templates/ (strict: an undefined name is an error)."""
     return jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
@@ -129,7 +139,7 @@ def render_st(setup: Setup, exports: list[Export], precision: str = "double") ->
     step = next((b for b in blocks if b["name"] == f"{name}_controller_step"), None)
     controller = None if step is None else controller_block(
         step, next(p["numel"] for p in step["inputs"] if p["c_name"] == "state"), name,
-        setup.controller.control_period, real)
+        setup.controller.control_period, real, [e.nominal for e in setup_entries(setup.arm, setup.controller)])
     renamed = sorted({f"{p['c_name']} -> {p['name']}" for b in blocks for p in (*b["inputs"], *b["outputs"])
                       if p["name"] != p["c_name"]})
     helpers = [tanh_function(name, real)] if any(b["uses_tanh"] for b in blocks) else []
@@ -160,6 +170,8 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
                    warning_flags=" ".join(f for f in STRICT_C_FLAGS[1:] if f != "-Werror"),
                    regenerate=regenerate_command(setup, "c", precision),
                    gear_ratios=", ".join(c_literal(link.drive.i_p, real) for link in arm.links),
+                   params=_params_view(setup_entries(arm, setup.controller), real),
+                   plant_params=_params_view(plant_entries(setup), real),
                    functions=[_function_view(e, real) for e in exports])
     # batched functions (campaigns, simulation only) in their own file and library target, built
     # on request: the controller's library and every harness build compile NAME.c alone

@@ -39,7 +39,7 @@ RENAME_SUFFIX = "_io"
 ST_OPS = {
     "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}", "div": "{0} / {1}", "inv": "{one} / {0}", "neg": "-{0}",
     "sq": "{0} * {0}", "twice": "{two} * {0}",
-    "sqrt": "SQRT({0})", "log": "LN({0})", "sin": "SIN({0})", "cos": "COS({0})", "tanh": "{tanh}({0})",
+    "sqrt": "SQRT({0})", "log": "LN({0})", "exp": "EXP({0})", "sin": "SIN({0})", "cos": "COS({0})", "tanh": "{tanh}({0})",
     "fabs": "ABS({0}) + {zero}",
     "sign": "SEL({0} < {zero}, SEL({0} > {zero}, {0}, {one}), -{one})",
     "fmax": "SEL(({0} > {1}) OR ({1} <> {1}), {1}, {0})",
@@ -111,13 +111,17 @@ def tanh_function(prefix: str, real: str) -> dict:
                      " x * (1.0 - x * x / 3.0 * (1.0 - 0.4 * x * x)));"]}
 
 
-def controller_block(step: dict, n_state: int, prefix: str, period: float, real: str) -> dict:
+def controller_block(step: dict, n_state: int, prefix: str, period: float, real: str, p_nominal=()) -> dict:
     """The stateful block a PLC programmer drops into a task: ``controller_step`` with its state
     kept in the instance. Inputs: the step's inputs without ``state``, ``mode`` defaulting to the
-    extended SACD with observers, a scalar ``u_limit``, and ``reset``; outputs u, P_star, P_hat."""
+    extended SACD with observers, a scalar ``u_limit``, ``reset``, and the runtime parameters ``p``
+    (defaulting to ``p_nominal``) when the step takes them; outputs u, P_star, P_hat."""
     by_name = {p["c_name"]: p for p in step["inputs"]}
     measured = [dict(by_name[k], initial="") for k in ("q", "x2", "I", "q_d", "qd_d", "qdd_d")]
-    mode = dict(by_name["mode"], initial="[1.0, 1.0, 1.0]",
+    if "p" in by_name:
+        values = [st_literal(v) for v in p_nominal]
+        measured.append(dict(by_name["p"], initial="[" + ", ".join(values) + "]", values=values))
+    mode = dict(by_name["mode"], initial="[1.0, 1.0, 1.0]", values=["1.0"] * 3,
                 doc="sacd, observer, extended flags (0.0 or 1.0); default: extended SACD + observers")
     outputs = [p for p in step["outputs"] if p["c_name"] != "state_next"]
     copies_in = [(f"core.{p['name']}", p["name"], p["upper"]) for p in measured + [mode]]

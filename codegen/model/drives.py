@@ -27,7 +27,9 @@ import math
 import casadi as ca
 
 from ..description.model import Arm
+from ..description.parameters import entries as setup_entries
 from ..description.settings import Controller
+from .parameters import apply, apply_controller, function, symbols
 from .rnea import rnea
 
 DRIVE_KEYS = ("J", "R", "L", "k_g", "i_p", "k_w", "k_m", "k_v", "M_fr")
@@ -36,9 +38,24 @@ MODES = {"pid": (0.0, 0.0, 0.0), "sacd": (1.0, 0.0, 0.0), "sacd_observer": (1.0,
          "extended_observer": (1.0, 1.0, 1.0)}
 
 
-def drive_param(arm: Arm, key: str) -> ca.DM:
-    """One drive parameter for every joint, as an n-vector."""
-    return ca.DM([getattr(link.drive, key) for link in arm.links])
+def drive_param(arm: Arm, key: str):
+    """One drive parameter for every joint, as an n-vector (SX where a runtime parameter)."""
+    values = [getattr(link.drive, key) for link in arm.links]
+    return ca.DM(values) if all(isinstance(v, (int, float)) for v in values) else ca.vertcat(*values)
+
+
+def filter_gain(c: Controller):
+    """1 - exp(-Ts / tau): the exact step response of the first-order filter over one period."""
+    if isinstance(c.tau_filter, (int, float)):
+        return 1.0 - math.exp(-c.control_period / c.tau_filter)
+    return 1.0 - ca.exp(-c.control_period / c.tau_filter)
+
+
+def parameterised(arm: Arm, c: Controller):
+    """(arm, controller) with the setup's runtime symbols in their declared fields, and p."""
+    entries = setup_entries(arm, c)
+    p = symbols(entries)
+    return apply(arm, entries, p), apply_controller(c, entries, p), p
 
 
 def coulomb(arm: Arm, x2, scale=1.0):
@@ -85,7 +102,7 @@ def observer_step(arm: Arm, c: Controller, x2, current, p_star, x2_hat, d_f, sig
     switching = sign * c.g_star * ca.sign(e)
     x2_hat_dot = rotor_acceleration(arm, x2, current, p_star, coulomb(arm, x2)) + sign * c.k_obs * e + switching
     x2_hat_next = x2_hat + c.control_period * x2_hat_dot
-    d_f_next = d_f + (1.0 - math.exp(-c.control_period / c.tau_filter)) * (switching - d_f)
+    d_f_next = d_f + filter_gain(c) * (switching - d_f)
     return x2_hat_next, d_f_next, -drive_param(arm, "J") * d_f_next
 
 
@@ -145,65 +162,73 @@ def _controller_symbols(n: int):
 
 
 def controller_step(arm: Arm, c: Controller) -> ca.Function:
-    """One control period: measurements + references + state + mode -> voltages, next state.
+    """One control period: measurements + references + state + mode [+ p] -> voltages, next state.
     The load P* is computed online: from the reference (``load_from = "reference"``, and
     ``"table"``, whose harness calls ``controller_law`` with the same P* from a table made ahead) or
     from the measured q, x2 (``"measured"``)."""
     (q, x2, current, q_d, qd_d, qdd_d), state, mode, u_limit = _controller_symbols(arm.n)
+    arm_p, c_p, p = parameterised(arm, c)
     if c.load_from == "measured":
-        p_star = reference_load(arm, q, x2 * (1.0 / drive_param(arm, "i_p")), qdd_d)
+        p_star = reference_load(arm_p, q, x2 * (1.0 / drive_param(arm, "i_p")), qdd_d)
     else:
-        p_star = reference_load(arm, q_d, qd_d, qdd_d)
-    u, state_next, p_hat = control_law(arm, c, q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit)
-    return ca.Function(f"{arm.name}_controller_step",
-                       [q, x2, current, q_d, qd_d, qdd_d, state, mode, u_limit],
-                       [u, state_next, p_star, p_hat],
-                       ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit"],
-                       ["u", "state_next", "P_star", "P_hat"], {"cse": True})
+        p_star = reference_load(arm_p, q_d, qd_d, qdd_d)
+    u, state_next, p_hat = control_law(arm_p, c_p, q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit)
+    return function(f"{arm.name}_controller_step", [q, x2, current, q_d, qd_d, qdd_d, state, mode, u_limit],
+                    [u, state_next, p_star, p_hat],
+                    ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit"],
+                    ["u", "state_next", "P_star", "P_hat"], p)
 
 
 def controller_law(arm: Arm, c: Controller) -> ca.Function:
     """controller_step with the load P* as an input (from a table of the reference motion computed
     ahead of time by ``reference_load``): the run-time cost without the inverse dynamics."""
     (q, x2, current, q_d, qd_d, qdd_d), state, mode, u_limit = _controller_symbols(arm.n)
+    arm_p, c_p, p = parameterised(arm, c)
     p_star = ca.SX.sym("P_star", arm.n)
-    u, state_next, p_hat = control_law(arm, c, q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit)
-    return ca.Function(f"{arm.name}_controller_law",
-                       [q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit],
-                       [u, state_next, p_hat],
-                       ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "P_star", "state", "mode", "u_limit"],
-                       ["u", "state_next", "P_hat"], {"cse": True})
+    u, state_next, p_hat = control_law(arm_p, c_p, q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit)
+    return function(f"{arm.name}_controller_law", [q, x2, current, q_d, qd_d, qdd_d, p_star, state, mode, u_limit],
+                    [u, state_next, p_hat],
+                    ["q", "x2", "I", "q_d", "qd_d", "qdd_d", "P_star", "state", "mode", "u_limit"],
+                    ["u", "state_next", "P_hat"], p)
 
 
-def reference_load_function(arm: Arm) -> ca.Function:
-    """(q_d, qd_d, qdd_d) -> P* (N m at the rotor): the table controller_law reads, computed ahead."""
+def reference_load_function(arm: Arm, c: Controller | None = None) -> ca.Function:
+    """(q_d, qd_d, qdd_d[, p]) -> P* (N m at the rotor): the table controller_law reads, computed
+    ahead. ``c``: lay p out as the controller's (the setup's entries)."""
     q_d, qd_d, qdd_d = (ca.SX.sym(s, arm.n) for s in ("q_d", "qd_d", "qdd_d"))
-    return ca.Function(f"{arm.name}_reference_load", [q_d, qd_d, qdd_d], [reference_load(arm, q_d, qd_d, qdd_d)],
-                       ["q_d", "qd_d", "qdd_d"], ["P_star"], {"cse": True})
+    entries = setup_entries(arm, c)
+    p = symbols(entries)
+    return function(f"{arm.name}_reference_load", [q_d, qd_d, qdd_d],
+                    [reference_load(apply(arm, entries, p), q_d, qd_d, qdd_d)], ["q_d", "qd_d", "qdd_d"], ["P_star"], p)
 
 
-def _vector_function(arm: Arm, name: str, law, inputs: list[str], outputs: list[str], scalars=()):
+def _vector_function(arm: Arm, c: Controller | None, name: str, law, inputs: list[str], outputs: list[str],
+                     scalars=()):
+    """A drive law over n-vectors; ``law(arm, c, *symbols)`` gets the arm and settings with the
+    runtime symbols in place."""
     syms = [ca.SX.sym(s, 1 if s in scalars else arm.n) for s in inputs]
-    outs = law(*syms)
+    entries = setup_entries(arm, c)
+    p = symbols(entries)
+    outs = law(apply(arm, entries, p), None if c is None else apply_controller(c, entries, p), *syms)
     outs = outs if isinstance(outs, tuple) else (outs,)
-    return ca.Function(f"{arm.name}_{name}", syms, list(outs), inputs, outputs, {"cse": True})
+    return function(f"{arm.name}_{name}", syms, list(outs), inputs, outputs, p)
 
 
 def observer_function(arm: Arm, c: Controller, signs: str = "convergent") -> ca.Function:
-    def law(*args):
-        return observer_step(arm, c, *args, signs=signs)
-    return _vector_function(arm, "observer_step", law, ["x2", "I", "P_star", "x2_hat", "d_f"],
+    def law(arm_p, c_p, *args):
+        return observer_step(arm_p, c_p, *args, signs=signs)
+    return _vector_function(arm, c, "observer_step", law, ["x2", "I", "P_star", "x2_hat", "d_f"],
                             ["x2_hat_next", "d_f_next", "P_hat"])
 
 
-def sacd_function(arm: Arm) -> ca.Function:
-    def law(*args):
-        return sacd_voltage(arm, *args)
-    return _vector_function(arm, "sacd_voltage", law, ["u_hat", "x2", "P_star", "P_hat", "qdd_d", "extended"],
+def sacd_function(arm: Arm, c: Controller | None = None) -> ca.Function:
+    def law(arm_p, _, *args):
+        return sacd_voltage(arm_p, *args)
+    return _vector_function(arm, c, "sacd_voltage", law, ["u_hat", "x2", "P_star", "P_hat", "qdd_d", "extended"],
                             ["u"], scalars=("extended",))
 
 
 def pid_function(arm: Arm, c: Controller) -> ca.Function:
-    def law(*args):
-        return pid(arm, c, *args)
-    return _vector_function(arm, "pid", law, ["q", "x2", "q_d", "qd_d", "integral"], ["u_hat", "integral_next"])
+    def law(arm_p, c_p, *args):
+        return pid(arm_p, c_p, *args)
+    return _vector_function(arm, c, "pid", law, ["q", "x2", "q_d", "qd_d", "integral"], ["u_hat", "integral_next"])

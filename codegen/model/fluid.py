@@ -19,6 +19,7 @@ import casadi as ca
 from numpy.polynomial.legendre import leggauss
 
 from ..description.model import Fluid, Link
+from .parameters import as_matrix
 
 
 def buoyancy_wrench(fluid: Fluid, link: Link, g):
@@ -45,7 +46,7 @@ def added_mass_wrench(fluid: Fluid, link: Link, m):
     energy 1/2 (v_c.M_a v_c + w.T w) is conserved when nothing else acts (the Munk moment
     ``v_c x M_a v_c`` is what the paper's form lacks)."""
     lf = link.fluid
-    a_mass, t = ca.DM(lf.added_mass), ca.DM(lf.added_inertia)
+    a_mass, t = as_matrix(lf.added_mass), as_matrix(lf.added_inertia)
     centre = ca.DM(lf.added_mass_centre)
     if fluid.added_mass_model == "kirchhoff":
         v_c = m.v + ca.cross(m.w, centre)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..description.parameters import controller_vector, plant_entries, plant_vector
 from ..description.settings import Controller, Setup
 from ..model.drives import MODES, controller_law, controller_step, reference_load_function
 from ..model.dynamics import gripper_position
@@ -82,21 +83,36 @@ class LoopFunctions:
     @staticmethod
     def of(setup: Setup) -> "LoopFunctions":
         arm, c = setup.arm, setup.controller
-        table = (controller_law(arm, c), reference_load_function(arm)) if c.load_from == "table" else (None, None)
-        return LoopFunctions(measure(arm), controller_step(arm, c), plant_step(arm, setup.scenario),
-                             gripper_position(arm), plant_step(arm, setup.scenario, with_payload=False), *table)
+        table = (controller_law(arm, c), reference_load_function(arm, c)) if c.load_from == "table" else (None, None)
+        plant = plant_entries(setup)
+        return LoopFunctions(measure(arm), controller_step(arm, c), plant_step(arm, setup.scenario, entries=plant),
+                             gripper_position(arm), plant_step(arm, setup.scenario, with_payload=False, entries=plant),
+                             *table)
 
 
-def p_star_table(fns: LoopFunctions, ref: Reference) -> np.ndarray:
+def takes_p(f: ca.Function) -> bool:
+    """Whether a function's last input is the runtime parameter vector p."""
+    return f.n_in() > 0 and f.name_in()[-1] == "p"
+
+
+def with_p(f: ca.Function, p) -> tuple:
+    """``(p,)`` for a function that takes it, else ``()``: the extra argument of a call."""
+    return (p,) if takes_p(f) else ()
+
+
+def p_star_table(fns: LoopFunctions, ref: Reference, p=()) -> np.ndarray:
     """P* (N m at the rotor) of every reference row, one row each, as the C harness makes it."""
     load = Buffered(fns.reference_load)
-    return np.array([load(ref.q[k], ref.qd[k], ref.qdd[k])[0].copy() for k in range(len(ref.t))])
+    extra = with_p(fns.reference_load, p)
+    return np.array([load(ref.q[k], ref.qd[k], ref.qdd[k], *extra)[0].copy() for k in range(len(ref.t))])
 
 
-def initial_plant_state(setup: Setup, ref: Reference) -> np.ndarray:
-    """The plant at rest on the reference's first point, with the current that holds it there."""
+def initial_plant_state(setup: Setup, ref: Reference, plant_p=None) -> np.ndarray:
+    """The plant at rest on the reference's first point, with the current that holds it there
+    (the plant's runtime coefficients ``plant_p``, default their defaults)."""
     q0 = ref.q[0]
-    return np.concatenate([q0, np.zeros(setup.arm.n), holding_current(setup.arm, setup.scenario, q0)])
+    current = holding_current(setup.arm, setup.scenario, q0, plant_entries(setup), plant_p)
+    return np.concatenate([q0, np.zeros(setup.arm.n), current])
 
 
 def voltage_limit(c: Controller, faults: Faults) -> float:
@@ -107,24 +123,32 @@ def voltage_limit(c: Controller, faults: Faults) -> float:
 
 
 def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None = None,
-             recorder=None, faults: Faults = NONE) -> np.ndarray:
+             recorder=None, faults: Faults = NONE, p=None, plant_p=None, x0=None) -> np.ndarray:
     """Closed loop over the whole reference; returns the log, one row per control period.
     ``recorder(k, inputs, outputs)``, if given, sees every controller_step call (controller_law
-    with a P* table)."""
+    with a P* table). ``p`` / ``plant_p``: the runtime parameters of the controller and of the plant
+    (default: nominal, and the plant's defaults); ``x0``: the initial plant state (default: at rest,
+    held, ``initial_plant_state``)."""
     fns = fns or LoopFunctions.of(setup)
+    p = np.array(controller_vector(setup) if p is None else p, dtype=float)
+    plant_p = np.array(plant_vector(setup) if plant_p is None else plant_p, dtype=float)
     sensors, controller = Buffered(fns.measure), Buffered(fns.controller)
-    table = p_star_table(fns, ref) if fns.law is not None else None
+    table = p_star_table(fns, ref, p) if fns.law is not None else None
     law = Buffered(fns.law) if table is not None else None
     loaded, unloaded, gripper = Buffered(fns.plant), Buffered(fns.plant_unloaded), Buffered(fns.gripper)
+    plant_extra = with_p(fns.plant, plant_p)
+    step_extra = with_p(fns.controller, p)
+    law_extra = () if law is None else with_p(fns.law, p)
 
     def plant(x, u, scale, dt, payload):
-        return loaded(x, u, scale, dt, payload) if payload > 0 else unloaded(x, u, scale, dt)
+        return (loaded(x, u, scale, dt, payload, *plant_extra) if payload > 0
+                else unloaded(x, u, scale, dt, *plant_extra))
     n, sc, f = setup.arm.n, setup.scenario, faults
     ts = setup.controller.control_period
     dt = ts / sc.plant_substeps
     rng = Rng(f.seed)
     u_limit = voltage_limit(setup.controller, f)
-    x = initial_plant_state(setup, ref)
+    x = initial_plant_state(setup, ref, plant_p) if x0 is None else np.array(x0, dtype=float)
     state, mode = np.zeros(3 * n), np.array(run.mode)
     u_prev = held = None
     log = np.empty((len(ref.t), len(log_columns(n))))
@@ -141,11 +165,11 @@ def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None =
             q, x2, current = held
         held = (q, x2, current)
         if table is None:
-            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit)
+            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], state, mode, u_limit, *step_extra)
             u, state, p_star, p_hat = (v.copy() for v in controller(*inputs))
         else:
             p_star = table[k]
-            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], p_star, state, mode, u_limit)
+            inputs = (q, x2, current, ref.q[k], ref.qd[k], ref.qdd[k], p_star, state, mode, u_limit, *law_extra)
             u, state, p_hat = (v.copy() for v in law(*inputs))
         if recorder is not None:
             recorder(k, inputs, (u, state, p_star, p_hat) if table is None else (u, state, p_hat))

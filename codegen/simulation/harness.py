@@ -58,10 +58,12 @@ class Loop:
     ref: Reference        # as read back from ref_csv
     x0: np.ndarray        # initial plant state
 
-    def run_c(self, run_: Run, stem: str, faults: Faults = NONE, extra: str = "") -> np.ndarray:
-        """One scenario in the C harness; returns its log (also left in ``stem``.csv)."""
+    def run_c(self, run_: Run, stem: str, faults: Faults = NONE, extra: str = "", p=None, plant_p=None,
+              x0=None) -> np.ndarray:
+        """One scenario in the C harness; returns its log (also left in ``stem``.csv). ``p``,
+        ``plant_p``, ``x0``: as ``simulate``'s (default nominal; x0 the loop's)."""
         scenario = self.folder / f"{stem}.scenario"
-        write_scenario(scenario, self.setup, run_, self.x0, faults)
+        write_scenario(scenario, self.setup, run_, self.x0 if x0 is None else x0, faults, p, plant_p)
         if extra:
             scenario.write_text(scenario.read_text() + extra)
         run_harness(self.exe, self.ref_csv, scenario, self.folder / f"{stem}.csv")

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..description.model import Arm
+from ..description.parameters import controller_vector, plant_vector
 from ..description.settings import Setup
 from ..export.render import reference_columns
 from .closed_loop import Run, voltage_limit
@@ -44,8 +45,12 @@ def read_reference(path: Path) -> Reference:
                      data[:, 1 + 3 * n:])
 
 
-def scenario_text(setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE) -> str:
+def scenario_text(setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE, p=None, plant_p=None) -> str:
+    """The scenario file of one run; ``p`` / ``plant_p``: the runtime parameters of the controller
+    and the plant (default nominal; written only for a model that has them)."""
     arm, sc, c = setup.arm, setup.scenario, setup.controller
+    p = controller_vector(setup) if p is None else p
+    plant_p = plant_vector(setup) if plant_p is None else plant_p
     faults = replace(faults, voltage_limit=voltage_limit(c, faults))
     fault_lines = [f"{k} = {v!r}" for k, v in faults.items() if v != getattr(NONE, k)]
     return "\n".join([
@@ -59,12 +64,15 @@ def scenario_text(setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE)
         f"mode = {_fmt(run.mode)}",
         f"initial_state = {_fmt(x0)}",
         *(["p_star_table = 1"] if c.load_from == "table" else []),
+        *([f"p = {_fmt(p)}"] if len(p) else []),
+        *([f"plant_p = {_fmt(plant_p)}"] if len(plant_p) else []),
         *fault_lines,
     ]) + "\n"
 
 
-def write_scenario(path: Path, setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE) -> None:
-    _atomic_write(Path(path), scenario_text(setup, run, x0, faults))
+def write_scenario(path: Path, setup: Setup, run: Run, x0: np.ndarray, faults: Faults = NONE, p=None,
+                   plant_p=None) -> None:
+    _atomic_write(Path(path), scenario_text(setup, run, x0, faults, p, plant_p))
 
 
 def write_log(path: Path, columns: list[str], log: np.ndarray) -> None:
