@@ -8,10 +8,11 @@ Pipeline, one subpackage per stage: ``description`` (arm file -> frozen values) 
 from .version import __version__
 from .description.model import Arm, without_fluid
 from .description.load import default_arm, default_setup, load_arm, load_setup
+from .description.parameters import parameters
 from .description.schema import ArmFileError
 from .description.settings import Controller, Scenario, Setup
 from .model.dynamics import bias, forward_dynamics, gripper_position, inverse_dynamics, mass_matrix
 
 __all__ = ["Arm", "ArmFileError", "Controller", "Scenario", "Setup", "default_arm", "default_setup", "load_arm",
            "load_setup", "without_fluid", "inverse_dynamics", "mass_matrix", "bias", "forward_dynamics",
-           "gripper_position", "__version__"]
+           "gripper_position", "parameters", "__version__"]

@@ -28,7 +28,10 @@ TRIALS = 1000                  # random inputs per block
 LREAL_TOL = 0                  # LREAL blocks vs double C: bit for bit
 TANH_TOL = 1e-13               # the ST tanh helper vs C's tanh, relative to the output's scale
 SCHEMA = REPO.parent / "shared" / "tools" / "tc6_xml_v201.xsd"
-ARMS = {"puma3": None, "cartesian4": prismatic_dict, "six": six_dof_dict}
+ARMS = {"puma3": None, "cartesian4": prismatic_dict, "six": six_dof_dict,
+        # every coefficient a runtime input p of the blocks (fluid, drive, density, controller)
+        "cartesian4_p": lambda: {**prismatic_dict(), "parameters": {"runtime": ["fluid", "drive", "density",
+                                                                                "controller"]}}}
 
 
 def _setup(name, tmp_path):
@@ -40,7 +43,7 @@ def _setup(name, tmp_path):
 
 
 @pytest.mark.parametrize("arm,precision", [("puma3", "double"), ("puma3", "float"), ("cartesian4", "double"),
-                                           ("six", "double")])
+                                           ("six", "double"), ("cartesian4_p", "double")])
 def test_every_block_matches_the_c(arm, precision, tmp_path):
     require_tools("gcc")
     matiec = require_matiec()
@@ -162,13 +165,13 @@ def test_operation_coverage_against_c(tmp_path):
     outs = [a + b, a - b, a * b, a / (b * b + 1), -a, a * a, 2 * a, ca.sqrt(ca.fabs(a)), ca.sin(a), ca.cos(a),
             ca.fabs(a), ca.sign(a), ca.fmax(a, b), ca.fmin(a, b), a < b, a <= b, a == b, a != b,
             ca.logic_not(a), ca.logic_and(a, b), ca.logic_or(a, b), ca.if_else(a > 0, b, 0),
-            ca.log(ca.fabs(a) + 0.5), 1 / (b * b + 1)]
+            ca.log(ca.fabs(a) + 0.5), 1 / (b * b + 1), ca.exp(-a * a)]
     f = ca.Function("puma3_coverage", [a, b], [ca.vertcat(*outs)], ["a", "b"], ["y"], {"cse": True})
     export = Export(f, "operation coverage", (Port("a", "-", ""), Port("b", "-", "")), (Port("y", "-", ""),))
     assert kernel(f).codes() - {"input", "output", "const"} >= {"add", "sub", "mul", "div", "neg", "sq", "twice",
                                                                  "sqrt", "sin", "cos", "fabs", "sign", "fmax", "fmin",
                                                                  "lt", "le", "eq", "ne", "not", "and", "or",
-                                                                 "if_else_zero", "log", "inv"}
+                                                                 "if_else_zero", "log", "inv", "exp"}
     build = compile_st(codegen.default_setup(), tmp_path / "plc", "double", exports=[export], matiec=matiec)
     result = compare_blocks(build, tmp_path, 20000, nonfinite=True)
     assert result["puma3_coverage"]["agree"] == 20000, result

@@ -191,7 +191,7 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
-    setup = spec_setup(setup, spec)
+    setup = spec_setup(setup, spec.params)
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
     done = done_runs(out) if (out / PARTS).is_dir() else {}

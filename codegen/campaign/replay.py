@@ -20,8 +20,8 @@ from ..simulation.harness import prepare_loop
 from ..simulation.harness_io import read_log, write_reference, write_scenario
 from ..simulation.trajectory import Reference
 from ..tools import run as run_tool
-from .engine import cut_reference, read_table
-from .spec import mode_run, scenario_values
+from .engine import Context, cut_reference, initial_state, read_table
+from .spec import mode_run, runtime_values, scenario_values, spec_setup
 
 COMPARED = ("max_mm", "median_mm", "max_abs_u_V", "saturated_s", "finite")
 DIVERGED_TOL = 1e-6      # s, the executable prints the time of divergence with 6 decimals
@@ -48,6 +48,7 @@ def replay(setup: Setup, table_path, index: int, out: Path, progress: Progress =
         raise UsageError(f"--index {index}: no such run in {table_path} (runs 0..{table.num_rows - 1})")
     row = rows[0]
     out = Path(out)
+    setup = spec_setup(setup, manifest["distributions"])      # the names of the swept parameters
     loop = prepare_loop(setup, out, progress, trajectory=manifest["trajectory"] or None)
     n, ts = setup.arm.n, setup.controller.control_period
     m = cut_reference(loop.ref.matrix(), manifest["duration"])
@@ -55,8 +56,10 @@ def replay(setup: Setup, table_path, index: int, out: Path, progress: Progress =
     write_reference(ref_csv, setup.arm, Reference(m[:, 0], m[:, 1:1 + n], m[:, 1 + n:1 + 2 * n],
                                                   m[:, 1 + 2 * n:1 + 3 * n], m[:, 1 + 3 * n:]))
     run_setup, faults = scenario_values(setup, row)
+    p, plant_p = runtime_values(setup, row)
+    x0 = initial_state(Context("", "", setup, tuple(loop.x0)), plant_p)
     scenario, log_csv = out / f"replay_{index}.scenario", out / f"replay_{index}.csv"
-    write_scenario(scenario, run_setup, mode_run(row["mode"]), loop.x0, faults)
+    write_scenario(scenario, run_setup, mode_run(row["mode"]), x0, faults, p, plant_p)
     progress(f"replaying run {index} ({row['mode']}) with {loop.exe.name}")
     proc = run_tool([loop.exe, ref_csv, scenario, log_csv])
     if proc.returncode == 0:

@@ -99,12 +99,12 @@ def model_names(setup: Setup) -> list[str]:
     return names + [f"controller.{f}" for f in rt.CONTROLLER_FIELDS]
 
 
-def spec_setup(setup: Setup, spec: "Spec") -> Setup:
-    """The setup a campaign builds: the plant's coefficients runtime when it sweeps plant.*, the
-    controller's settings runtime when it sweeps controller.*."""
-    if any(n.startswith("plant.") for n in spec.params):
+def spec_setup(setup: Setup, names) -> Setup:
+    """The setup a campaign that sweeps the parameters ``names`` builds: the plant's coefficients
+    runtime when it sweeps plant.*, the controller's settings runtime when it sweeps controller.*."""
+    if any(n.startswith("plant.") for n in names):
         setup = rt.with_plant_runtime(setup)
-    fields = [n.removeprefix("controller.") for n in spec.params if n.startswith("controller.")]
+    fields = [n.removeprefix("controller.") for n in names if n.startswith("controller.")]
     return rt.with_controller_runtime(setup, fields) if fields else setup
 
 
