@@ -20,7 +20,7 @@ TOLERANCE = {"float": SP_TOL, "double": DP_TOL}
 # A vector is sign-ambiguous when the observer's sign(e), e = x2 - x2_hat, differs between the
 # double inputs and their float roundings (the same IEEE float subtraction the target does):
 # the switching term then differs by 2 g*; such vectors are counted and not compared.
-INPUTS = ("q", "x2", "i", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit")
+INPUTS = ("q", "x2", "i", "q_d", "qd_d", "qdd_d", "state", "mode", "u_limit")   # then "p" where it takes one
 OUTPUTS = ("u", "state_next", "p_star", "p_hat")
 
 
@@ -49,9 +49,10 @@ def record_vectors(setup: Setup, ref: Reference, count: int = 1000) -> Vectors:
 
     for run in RUNS:
         simulate(setup, ref, run, fns, recorder)
-    if len(rows_in[0]) != len(INPUTS):
-        raise ValueError(f"controller_step has {len(rows_in[0])} inputs, the vector format {len(INPUTS)}")
-    inputs = {name: np.array([r[i] for r in rows_in]) for i, name in enumerate(INPUTS)}
+    names = INPUTS + (("p",) if fns.controller.name_in()[-1] == "p" else ())
+    if len(rows_in[0]) != len(names):
+        raise ValueError(f"controller_step has {len(rows_in[0])} inputs, the vector format {len(names)}")
+    inputs = {name: np.array([r[i] for r in rows_in]) for i, name in enumerate(names)}
     outputs = {name: np.array([r[i] for r in rows_out]) for i, name in enumerate(OUTPUTS)}
     n = setup.arm.n
     e = inputs["x2"] - inputs["state"][:, :n]

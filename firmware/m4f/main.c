@@ -23,8 +23,8 @@ static casadi_real work[MODEL_CONTROLLER_WORK_SIZE];
 
 static void step(int k) {
   (void)model_controller_step(vec_q[k], vec_x2[k], vec_i[k], vec_q_d[k], vec_qd_d[k], vec_qdd_d[k],
-                              vec_state[k], vec_mode[k], vec_u_limit[k], out_u, out_state, out_p_star, out_p_hat,
-                              work);
+                              vec_state[k], vec_mode[k], vec_u_limit[k] MODEL_STEP_P(vec_p[k]), out_u, out_state,
+                              out_p_star, out_p_hat, work);
 }
 
 static uint32_t compare(const casadi_real *got, const casadi_real *want, int n, casadi_real *worst) {
