@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 
+from ..description.parameters import entries
 from ..description.settings import Setup
 from ..export.catalog import all_exports
 from ..export.render import environment, render, render_st, write
 from ..export.st_emitter import st_name
-from ..paths import BENCH_SOURCES, ToolMissing
+from ..paths import BENCH_SOURCES, ToolMissing, UsageError
 from ..tools import run_checked
 
 VELOCITY_PORTS = ("qd", "v0", "w0", "dw0", "a0")
@@ -126,6 +127,9 @@ def controller_shim(build: PlcBuild, folder: Path) -> Path:
     """C source of st_controller_step: the compiled NAME_controller block behind controller_step's
     signature (see templates/plc_shim.in.c), for the harness's ST_SHIM option."""
     name = build.setup.arm.name
+    if entries(build.setup.arm, build.setup.controller):
+        raise UsageError(f"{name}: the PLC controller in the C harness's loop passes no runtime parameters yet: "
+                         "run it with the arm's [parameters] runtime removed (the blocks themselves take p)")
     src = folder / "st_controller.c"
     src.write_text(environment().get_template("plc_shim.in.c").render(
         name=name, controller=f"{name}_controller".upper(), n=build.setup.arm.n))
