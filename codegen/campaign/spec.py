@@ -24,13 +24,16 @@ import numpy as np
 
 from ..description.schema import ArmFileError, Table, duplicate_key
 from ..description.settings import Setup
+from ..paths import UsageError
 from ..simulation.closed_loop import RUNS, Run
 from ..simulation.faults import Faults
+from ..simulation.trajectory import load_trajectory
 
 SEED_STREAM = 1          # default_rng([seed, draw, SEED_STREAM]): the harness's fault PRNG seed per draw
 LHS_STREAM = 2 ** 32     # default_rng([seed, LHS_STREAM]): the Latin hypercube's permutations and jitters
 MAX_FAULT_SEED = 2 ** 53  # the harness reads the seed as a double: integers up to 2^53 are exact
 NORMAL_EDGE = 1e-12       # quantiles of the normal clipped to (edge, 1 - edge): no infinite draw
+MAX_DRAWS = 100_000       # draws per campaign: the client's plan of 1e5 draws x 4 modes takes ~6 s and 0.5 GB
 
 
 @dataclass(frozen=True)
@@ -72,10 +75,10 @@ class Distribution:
     def value(self, u: float) -> float:
         """The quantile ``u`` in [0, 1) of this distribution (Latin hypercube and random draws alike)."""
         k, a = self.kind, self.args
-        if k == "uniform":
-            return a[0] + u * (a[1] - a[0])
+        if k == "uniform":       # clamped: rounding never takes a draw past the bounds the spec checked
+            return min(a[0] + u * (a[1] - a[0]), a[1])
         if k == "log-uniform":
-            return math.exp(math.log(a[0]) + u * (math.log(a[1]) - math.log(a[0])))
+            return min(max(math.exp(math.log(a[0]) + u * (math.log(a[1]) - math.log(a[0]))), a[0]), a[1])
         if k == "normal":
             x = NormalDist(a[0], a[1]).inv_cdf(min(max(u, NORMAL_EDGE), 1.0 - NORMAL_EDGE))
             return min(max(x, a[2]), a[3])
@@ -109,13 +112,15 @@ class Spec:
 
 
 def _distribution(t: Table, name: str, value) -> Distribution | None:
+    """The distribution of ``param.<name>``, its bounds checked from its arguments (not from draws)."""
     field = t.field(name)
     p = PARAMETERS[name]
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return Distribution("fixed", (float(value),))
     if not isinstance(value, dict):
-        t.error(name, "a number (fixed) or a table with dist = " + " | ".join(repr(d) for d in DISTRIBUTIONS), value)
-        return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            t.error(name, "a number (fixed) or a table with dist = " + " | ".join(repr(d) for d in DISTRIBUTIONS),
+                    value)
+            return None
+        return Distribution("fixed", (t.number(name, lo=p.lo, hi=p.hi, unit=p.unit),))
     d = Table(value, field, t.source, t.errors)
     kind = d.string("dist", choices=DISTRIBUTIONS)
     if kind in ("uniform", "log-uniform"):
@@ -125,9 +130,9 @@ def _distribution(t: Table, name: str, value) -> Distribution | None:
             d.error("low", "a number > 0 for a log-uniform distribution", low)
         args = (low, high)
     elif kind == "normal":
-        args = (d.number("mean", unit=p.unit), d.number("std", lo=0.0, unit=p.unit),
-                d.number("low", lo=p.lo, hi=p.hi, unit=p.unit) if d.has("low") else -math.inf,   # clip; none by
-                d.number("high", lo=p.lo, hi=p.hi, unit=p.unit) if d.has("high") else math.inf)  # default
+        low = d.number("low", lo=p.lo, hi=p.hi, unit=p.unit) if d.has("low") else -math.inf   # clip; none by
+        args = (d.number("mean", unit=p.unit), d.number("std", lo=0.0, lo_open=True, unit=p.unit), low,  # default
+                d.number("high", lo=max(low, p.lo), hi=p.hi, unit=p.unit) if d.has("high") else math.inf)
     elif kind == "choice":
         values = d.raw("values", None)
         if not (isinstance(values, list) and values and all(
@@ -138,7 +143,21 @@ def _distribution(t: Table, name: str, value) -> Distribution | None:
     else:
         args = (d.number("value", lo=p.lo, hi=p.hi, unit=p.unit),)
     d.done()
-    return Distribution(kind, args)
+    dist = Distribution(kind, args)
+    if kind == "normal":
+        _check_reach(t, name, dist)
+    return dist
+
+
+def _check_reach(t: Table, name: str, dist: Distribution) -> None:
+    """A normal's draws lie between its quantiles NORMAL_EDGE and 1 - NORMAL_EDGE (then its clip):
+    both ends must be values the harness accepts, whatever the number of runs."""
+    p = PARAMETERS[name]
+    lo, hi = dist.value(0.0), dist.value(1.0)
+    if not (p.lo <= lo and hi <= p.hi):
+        t.error(name, f"a normal within [{p.lo:g}, {p.hi:g}] {p.unit}: with mean {dist.args[0]:g} and std "
+                f"{dist.args[1]:g} its draws reach [{lo:g}, {hi:g}] (quantiles {NORMAL_EDGE:g} to 1 - {NORMAL_EDGE:g}"
+                f"), whatever the number of runs: clip it with low and high")
 
 
 def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
@@ -154,13 +173,20 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     except tomllib.TOMLDecodeError as exc:
         raise ArmFileError(f"{path}: not valid TOML: {duplicate_key(text) or exc}") from None
     t = Table(data, "", str(path))
+    if runs is not None and runs > MAX_DRAWS:
+        raise UsageError(f"--runs {runs}: at most {MAX_DRAWS} draws per campaign: split it into campaigns of "
+                         f"other seeds")
     seed = t.integer("seed", lo=0)
     n = runs if runs is not None else t.integer("runs", lo=1)
     if runs is not None:
         t.has("runs")
+    elif n > MAX_DRAWS:
+        n = t.error("runs", f"an integer in [1, {MAX_DRAWS}] (draws per campaign: split a larger one into "
+                    f"campaigns of other seeds)", n, 1)
     sampling = t.string("sampling", "latin", choices=("latin", "random"))
     mode_names = t.raw("modes", ["extended_observer"])
-    if not (isinstance(mode_names, list) and mode_names and all(m in MODE_NAMES for m in mode_names)
+    if not (isinstance(mode_names, list) and mode_names
+            and all(isinstance(m, str) and m in MODE_NAMES for m in mode_names)
             and len(set(mode_names)) == len(mode_names)):
         t.error("modes", "a list of distinct controller modes from " + ", ".join(MODE_NAMES), mode_names)
         mode_names = ["extended_observer"]
@@ -170,9 +196,12 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     duration = (s.number("duration", lo=setup.scenario.settle, lo_open=True, unit="s")
                 if s.has("duration") else None)
     trajectory = s.string("trajectory", None) if s.has("trajectory") else None
-    if trajectory is not None and not (path.parent / trajectory).is_file():
+    if trajectory is not None and not _is_file(path.parent / trajectory):
         trajectory = s.error("trajectory", f"a trajectory file (relative to the spec's folder {path.parent})",
                              trajectory)
+    elif trajectory is None and setup.arm.n != 3:
+        s.error("trajectory", f"a trajectory file for the {setup.arm.n}-joint arm {setup.arm.name} (the paper's "
+                f"path needs three joints)")
     s.done()
     ptable = t.table("param", {})
     params = {}
@@ -198,10 +227,17 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     t.done()
     t.check()
     traj = (path.parent / trajectory).resolve() if trajectory else None
-    spec = Spec(path, text, seed, n, sampling, tuple(MODE_NAMES[m] for m in mode_names), batch, failure_mm,
+    if traj is not None:
+        load_trajectory(traj, setup)      # TrajectoryError: before a cluster starts or --out is made
+    return Spec(path, text, seed, n, sampling, tuple(MODE_NAMES[m] for m in mode_names), batch, failure_mm,
                 duration, traj, params, tuple(axes) if axes else None)
-    check_draws(spec, draws(spec))
-    return spec
+
+
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except OSError:                       # a name too long for the file system
+        return False
 
 
 def quantiles(spec: Spec) -> np.ndarray:
@@ -227,14 +263,6 @@ def draws(spec: Spec) -> dict[str, np.ndarray]:
     out["seed"] = np.array([int(np.random.default_rng([spec.seed, i, SEED_STREAM]).integers(1, MAX_FAULT_SEED))
                             for i in range(spec.runs)], dtype=np.int64)
     return out
-
-
-def check_draws(spec: Spec, values: dict) -> None:
-    for name in spec.params:
-        p, v = PARAMETERS[name], values[name]
-        if v.min() < p.lo or v.max() > p.hi:
-            raise ArmFileError(f"{spec.path}: field 'param.{name}': draws reach [{v.min():g}, {v.max():g}] outside "
-                               f"[{p.lo:g}, {p.hi:g}] {p.unit}: narrow the distribution (normal: give low and high)")
 
 
 def scenario_values(setup: Setup, row: dict) -> tuple[Setup, Faults]:
