@@ -12,6 +12,13 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
+import shlex
+import shutil
+import signal
+import socket
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -32,6 +39,10 @@ TABLE = "campaign.parquet"
 MANIFEST = "campaign.json"
 REFERENCE = "reference.npy"
 PARTS = "parts"
+CORRUPT = "corrupt"      # OUT/parts/corrupt/: parts that could not be read on resume (their runs are redone)
+SCHEDULER = re.compile(r"((?P<scheme>[a-z]+)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})")
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+PROBE_S = 5.0            # s, a TCP connect to --scheduler first: nothing listening is said at once, not after 20 s
 TIME_TOL = 1e-9          # s, the reference is cut at t <= duration (+ this, relative)
 RESULT_COLUMNS = [("max_mm", pa.float64()), ("median_mm", pa.float64()), ("max_abs_u_V", pa.float64()),
                   ("saturated_s", pa.float64()), ("finite", pa.bool_()), ("diverged_at_s", pa.float64()),
@@ -90,13 +101,47 @@ def _atomic_parquet(table: pa.Table, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def done_runs(out: Path) -> dict[int, Path]:
-    """Run index -> part file, from the parts already written."""
-    found = {}
+def done_runs(out: Path, spec: Spec) -> tuple[dict[int, Path], dict[Path, str]]:
+    """Run index -> part file, from the parts already written; and part -> why it cannot be used
+    (truncated or empty, another schema, runs outside the plan or already in an earlier part)."""
+    found, corrupt, want, planned = {}, {}, schema(spec), spec.runs * len(spec.modes)
     for part in sorted((out / PARTS).glob("part-*.parquet")):
-        for r in pq.read_table(part, columns=["run"]).column("run").to_pylist():
-            found[r] = part
-    return found
+        try:
+            table = pq.read_table(part)
+        except (OSError, pa.ArrowException) as exc:
+            corrupt[part] = f"{type(exc).__name__}: {exc}"
+            continue
+        runs = table.column("run").to_pylist() if table.schema.equals(want) else []
+        if not table.schema.equals(want):
+            corrupt[part] = "not the columns of this campaign's parts"
+        elif not runs or len(set(runs)) != len(runs) or any(not 0 <= r < planned or r in found for r in runs):
+            corrupt[part] = "no runs, or runs outside the plan or already in another part"
+        else:
+            found.update(dict.fromkeys(runs, part))
+    return found, corrupt
+
+
+def kept_runs(out: Path) -> int:
+    """The runs in the readable parts of OUT/parts (what an interrupted campaign keeps)."""
+    count = 0
+    for part in (Path(out) / PARTS).glob("part-*.parquet"):
+        try:
+            count += pq.read_metadata(part).num_rows
+        except (OSError, pa.ArrowException):
+            pass
+    return count
+
+
+def _set_aside(out: Path, corrupt: dict[Path, str]) -> None:
+    """Moves each unusable part to OUT/parts/corrupt/ (kept for a post-mortem), saying so."""
+    for part, why in corrupt.items():
+        dest = out / PARTS / CORRUPT / part.name
+        dest.parent.mkdir(exist_ok=True)
+        k = 1
+        while dest.exists():
+            dest, k = dest.with_name(f"{part.name}.{k}"), k + 1
+        shutil.move(str(part), dest)
+        print(f"warning: {part}: unusable part ({why}): moved to {dest}; its runs are run again", file=sys.stderr)
 
 
 def cut_reference(matrix: np.ndarray, duration: float | None) -> np.ndarray:
@@ -106,6 +151,24 @@ def cut_reference(matrix: np.ndarray, duration: float | None) -> np.ndarray:
     return matrix[matrix[:, 0] <= duration * (1 + TIME_TOL)]
 
 
+def _old_manifest(out: Path) -> dict:
+    """OUT/campaign.json of the campaign to resume. Unreadable, it is refused rather than rebuilt: the
+    parts carry no digest, so a rebuilt manifest could adopt runs of another spec's seed or draws."""
+    path = out / MANIFEST
+    try:
+        old = json.loads(path.read_text())
+        why = "" if isinstance(old, dict) and isinstance(old.get("digest"), str) else "no campaign digest in it"
+    except FileNotFoundError:
+        why = f"missing, though {out / PARTS} holds parts"
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        why = f"{type(exc).__name__}: {exc}"
+    if why:
+        raise UsageError(f"{path}: not a campaign manifest ({why}): which spec the runs in {out / PARTS} belong to "
+                         f"is unknown: start over with rm -r {shlex.quote(str(out))} and the same command, or give "
+                         f"another --out")
+    return old
+
+
 def _manifest(out: Path, spec: Spec, setup: Setup, arm_args: list[str]) -> dict:
     manifest = {"digest": spec.digest(), "arm_sha256": setup.arm.sha256, "runs": spec.runs,
                 "modes": [r.name for r in spec.modes], "spec_path": str(spec.path), "arm_args": arm_args,
@@ -113,8 +176,8 @@ def _manifest(out: Path, spec: Spec, setup: Setup, arm_args: list[str]) -> dict:
                 "failure_mm": spec.failure_mm, "map": list(spec.map_axes or ()), "spec": spec.text,
                 "distributions": {name: d.kind for name, d in spec.params.items()}}
     path = out / MANIFEST
-    if path.exists():
-        old = json.loads(path.read_text())
+    if path.exists() or any((out / PARTS).glob("part-*.parquet")):
+        old = _old_manifest(out)
         if (old.get("digest"), old.get("arm_sha256")) != (manifest["digest"], manifest["arm_sha256"]):
             raise UsageError(f"--out {out}: holds a campaign of another spec, run count or arm "
                              f"({old.get('spec_path')}, "
@@ -130,28 +193,69 @@ class Connection:
     cluster: object
     start_s: float
 
-    def close(self) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+    def close(self, quiet: bool = False) -> None:
+        """``quiet`` (after a Ctrl-C): the tasks cancelled as the cluster closes are no errors to log."""
+        disabled = logging.root.manager.disable
+        if quiet:
+            logging.disable(logging.CRITICAL)
+        try:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            logging.disable(disabled)
+
+
+def check_scheduler(address: str) -> re.Match:
+    """UsageError unless ``address`` reads as [SCHEME://]HOST:PORT (checked before connecting)."""
+    m = SCHEDULER.fullmatch(address)
+    if m is None or (m["scheme"] or "tcp") not in SCHEMES or not 1 <= int(m["port"]) <= 65535:
+        raise UsageError(f"--scheduler {address!r}: not a Dask scheduler address: give tcp://HOST:PORT (scheme "
+                         f"{', '.join(SCHEMES)}; port 1 to 65535), as printed by 'dask scheduler'")
+    return m
+
+
+def _probe(address: str, m: re.Match) -> None:
+    """UsageError if nothing accepts a TCP connection at the address (ucx is not TCP: not probed)."""
+    if m["scheme"] == "ucx":
+        return
+    try:
+        socket.create_connection((m["host"].strip("[]"), int(m["port"])), timeout=PROBE_S).close()
+    except OSError as exc:
+        raise UsageError(f"--scheduler {address}: nothing answers there ({exc.strerror or exc or 'timed out'}): "
+                         f"check the address (tcp://HOST:PORT) and that the scheduler runs") from None
 
 
 def client_for(workers: int | None, scheduler: str | None) -> Connection:
     """A Client to the cluster at ``scheduler``, or to a new LocalCluster of ``workers``
     single-threaded worker processes (default: one per core)."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
     start = time.monotonic()
     if scheduler:
+        _probe(scheduler, check_scheduler(scheduler))
         try:
             client, cluster = Client(scheduler, timeout="20s"), None
-        except OSError as exc:
+        except (OSError, ValueError) as exc:
             raise UsageError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}): check the "
                              f"address (tcp://HOST:PORT) and that the scheduler runs") from None
     else:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        cluster = _local_cluster(workers or os.cpu_count() or 1)
         client = Client(cluster)
     return Connection(client, cluster, time.monotonic() - start)
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster whose worker processes ignore SIGINT (they inherit the disposition at their
+    start): a Ctrl-C in the terminal reaches the client alone, which stops them quietly."""
+    from distributed import LocalCluster
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                            silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, handler)
 
 
 def _bar(enabled: bool, total: int, done: int):
@@ -169,16 +273,23 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
+    if scheduler:
+        check_scheduler(scheduler)
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
-    done = done_runs(out) if (out / PARTS).is_dir() else {}
+    done, corrupt = done_runs(out, spec) if (out / PARTS).is_dir() else ({}, {})
     todo = [r for r in rows if r["run"] not in done]
     connection = client_for(workers, scheduler) if todo else None   # a bad --scheduler: before anything is written
+    interrupted = False
     try:
+        _set_aside(out, corrupt)
         return _campaign(setup, spec, out, rows, done, todo, manifest, connection, progress)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         if connection is not None:
-            connection.close()
+            connection.close(quiet=interrupted)
 
 
 def _campaign(setup, spec, out, rows, done, todo, manifest, connection, progress) -> Path:
@@ -257,9 +368,13 @@ def read_table(path) -> tuple[pa.Table, dict]:
     path = Path(path)
     try:
         table = pq.read_table(path)
-    except (OSError, pa.ArrowInvalid) as exc:
+    except (OSError, pa.ArrowException) as exc:
         raise UsageError(f"{path}: not a campaign table ({exc}): give OUT/{TABLE} of a finished campaign") from None
     meta = (table.schema.metadata or {}).get(b"uwcodegen.manifest")
-    if meta is None:
+    try:
+        manifest = json.loads(meta) if meta is not None else None
+    except ValueError:
+        manifest = None
+    if not isinstance(manifest, dict):
         raise UsageError(f"{path}: has no campaign manifest: give OUT/{TABLE} written by 'campaign'")
-    return table, json.loads(meta)
+    return table, manifest

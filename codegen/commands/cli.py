@@ -7,6 +7,7 @@ or run exit status 1.
 from __future__ import annotations
 
 import argparse
+import shlex
 import shutil
 import subprocess
 import sys
@@ -23,6 +24,7 @@ from ..paths import DEFAULT_ARM, ToolMissing, UsageError
 DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive observer and correction "
                "laws of a manipulator as dependency-free C, and check them in closed loop.")
 EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
+INTERRUPTED = 130        # exit status after a Ctrl-C (128 + SIGINT, as a shell reports it)
 
 
 def load(path: str | None, hydro: str | None = None):
@@ -113,7 +115,14 @@ def _cmd_campaign(args) -> int:
         raise UsageError("--workers and --scheduler: give one (--workers sizes a LocalCluster; a cluster at "
                          "--scheduler has its own workers)")
     setup = load(args.arm_file, args.hydro)
-    summary = campaign(setup, args.spec, _out_dir(args.out), args.runs, args.workers, args.scheduler, _arm_args(args))
+    out = _out_dir(args.out)
+    try:
+        summary = campaign(setup, args.spec, out, args.runs, args.workers, args.scheduler, _arm_args(args))
+    except KeyboardInterrupt:
+        from ..campaign.engine import PARTS, kept_runs
+        print(f"interrupted: {kept_runs(out)} runs kept in {out / PARTS}; resume with: {args.command_line}",
+              file=sys.stderr)
+        return INTERRUPTED
     return 0 if summary["runs"] else 1
 
 
@@ -212,9 +221,15 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv=None, prog: str | None = None) -> int:
     from ..simulation.trajectory import TrajectoryError
-    args = parser(prog).parse_args(argv)
+    p = parser(prog)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = p.parse_args(argv)
+    args.command_line = f"{p.prog} {shlex.join(argv)}"     # the resume command after a Ctrl-C
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return INTERRUPTED
     except (ArmFileError, UsageError, TrajectoryError, ToolMissing, UnsupportedOperation) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
