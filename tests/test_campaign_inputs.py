@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -144,9 +145,11 @@ def test_corrupt_parts_are_set_aside_and_their_runs_redone(complete, spec_file, 
     truncated, empty = parts[3], parts[7]
     truncated.write_bytes(truncated.read_bytes()[:100])
     empty.write_bytes(b"")
+    foreign = out / PARTS / "part-00000099.parquet"      # a Parquet file, but not of this campaign's columns
+    pq.write_table(pa.table({"run": [5]}), foreign)
     proc = cli("campaign", "--spec", spec_file, "--out", out, "--workers", 1, cwd=tmp_path)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
-    for part in (truncated, empty):
+    for part in (truncated, empty, foreign):
         assert f"warning: {part}: unusable part" in proc.stderr, f"{part.name} not named:\n{proc.stderr}"
         assert (out / PARTS / CORRUPT / part.name).is_file(), f"{part.name} not moved to {PARTS}/{CORRUPT}"
     assert f"{DRAWS - 2} already in" in proc.stdout and "2 to run" in proc.stdout, proc.stdout[-2000:]

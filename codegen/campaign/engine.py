@@ -4,8 +4,9 @@ The client plans every run (``plan``: draw x mode, parameters and seeds from the
 builds the harness library once into OUT (workers load it from that path: a shared folder on a
 cluster), and submits batches of ``spec.batch`` runs. Each finished batch is written by the client
 as ``OUT/parts/part-<first run>.parquet`` (tmp + os.replace), so an interrupted campaign resumes
-by skipping the runs found in parts; a worker that dies has its tasks rescheduled by Dask. The
-final table ``OUT/campaign.parquet`` (sorted by run, every run exactly once) is written atomically.
+by skipping the runs found in parts (a part that cannot be read is moved to ``OUT/parts/corrupt/``
+and its runs are run again); a worker that dies has its tasks rescheduled by Dask. The final table
+``OUT/campaign.parquet`` (sorted by run, every run exactly once) is written atomically.
 """
 from __future__ import annotations
 
@@ -111,10 +112,11 @@ def done_runs(out: Path, spec: Spec) -> tuple[dict[int, Path], dict[Path, str]]:
         except (OSError, pa.ArrowException) as exc:
             corrupt[part] = f"{type(exc).__name__}: {exc}"
             continue
-        runs = table.column("run").to_pylist() if table.schema.equals(want) else []
         if not table.schema.equals(want):
             corrupt[part] = "not the columns of this campaign's parts"
-        elif not runs or len(set(runs)) != len(runs) or any(not 0 <= r < planned or r in found for r in runs):
+            continue
+        runs = table.column("run").to_pylist()
+        if not runs or len(set(runs)) != len(runs) or any(not 0 <= r < planned or r in found for r in runs):
             corrupt[part] = "no runs, or runs outside the plan or already in another part"
         else:
             found.update(dict.fromkeys(runs, part))
@@ -273,8 +275,6 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
-    if scheduler:
-        check_scheduler(scheduler)
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
     done, corrupt = done_runs(out, spec) if (out / PARTS).is_dir() else ({}, {})

@@ -4,7 +4,10 @@ A spec names the controller modes, the scenario (an optional trajectory file and
 duration), the campaign seed and sampling, and one distribution per parameter. Only parameters
 the C harness reads at run time can be swept (``PARAMETERS``: the scenario file's fields); the
 plant's fluid coefficients are baked into the generated ``plant_step`` when the C is generated, so
-a spec naming them is refused with the list of what is supported.
+a spec naming them is refused with the list of what is supported. Every number must be finite,
+and each distribution's reach is checked from its arguments against the harness's bounds (a normal
+between its quantiles NORMAL_EDGE and 1 - NORMAL_EDGE, then its clip): whether a spec is accepted
+does not depend on the number of runs, and every error comes before a cluster starts.
 
 Draws are reproducible whatever runs them: Latin hypercube strata are computed over the whole
 campaign from the campaign seed, plain random draws from ``default_rng([seed, draw])``, and each
