@@ -43,6 +43,8 @@ PARTS = "parts"
 CORRUPT = "corrupt"      # OUT/parts/corrupt/: parts that could not be read on resume (their runs are redone)
 SCHEDULER = re.compile(r"((?P<scheme>[a-z]+)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})")
 SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+LOCAL_HTTP = "127.0.0.1:0"  # the local scheduler's HTTP server (no dashboard): any free port, no warning if
+                           # 8787 is taken by another cluster
 PROBE_S = 5.0            # s, a TCP connect to --scheduler first: nothing listening is said at once, not after 20 s
 TIME_TOL = 1e-9          # s, the reference is cut at t <= duration (+ this, relative)
 RESULT_COLUMNS = [("max_mm", pa.float64()), ("median_mm", pa.float64()), ("max_abs_u_V", pa.float64()),
@@ -254,7 +256,7 @@ def _local_cluster(workers: int):
     handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                            silence_logs=logging.ERROR)
+                            silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": LOCAL_HTTP})
     finally:
         if main:
             signal.signal(signal.SIGINT, handler)
