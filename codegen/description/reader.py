@@ -25,6 +25,9 @@ from .schema import REQUIRED, ArmFileError, Table, duplicate_key
 from .settings import Setup, read_controller, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
+NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
+NAME_RULE = f"a lower-case C identifier (letters, digits, _) of at most {NAME_MAX} characters, used as symbol prefix"
+MAX_SLICES = 1000       # drag-integral slices per link: each adds code; more changes nothing measurable
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
 DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
                    k_v="N m s/rad", M_fr="N m")
@@ -42,7 +45,9 @@ def read_arm_file(path) -> Setup:
         raise ArmFileError(f"{path}: is a folder, not an arm file") from None
     except UnicodeDecodeError as exc:
         raise ArmFileError(f"{path}: not UTF-8 text: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except OSError as exc:
+        raise ArmFileError(f"{path}: cannot read the arm file: {exc.strerror}") from None
+    except ValueError as exc:             # TOMLDecodeError, or an integer of more than 4300 digits
         twice = duplicate_key(raw.decode("utf-8", "replace"))
         raise ArmFileError(f"{path}: {twice}" if twice else f"{path}: not valid TOML: {exc}") from None
     setup = setup_from_dict(data, str(path))
@@ -56,11 +61,11 @@ def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
 def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     top = Table(data, "", source)
     name = top.string("name")
-    if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
-        name = top.error("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name, "arm")
+    if not is_identifier(name):
+        name = top.error("name", NAME_RULE, name, "arm")
     convention = top.string("convention", choices=("modified", "standard"))
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
-    slices = top.integer("slices", 10, lo=1)
+    slices = top.integer("slices", 10, lo=1, hi=MAX_SLICES)
     drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
@@ -81,6 +86,10 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
     arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest, drag_method)
     return Setup(arm, controller, scenario)
+
+
+def is_identifier(name: str) -> bool:
+    return 0 < len(name) <= NAME_MAX and not name[0].isdigit() and set(name) <= IDENTIFIER_CHARS
 
 
 # -- sections -------------------------------------------------------------------------------

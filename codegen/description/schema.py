@@ -5,6 +5,16 @@ what was found, and `Table.done()` refuses keys nobody asked for (a typo in a fi
 silently fall back to a default). Errors are collected, not raised one by one: a bad field records
 its message and reading goes on with a harmless placeholder, so that ``check()`` reports every
 error of a file at once. A missing key names a misspelt one found next to it.
+
+Magnitudes (one rule for every number a user gives, in SI units): finite, and |x| <= MAX_MAGNITUDE
+(1e6); a quantity with a positive lower bound (a length, radius, period, time constant: anything the
+model may divide by) also >= MIN_POSITIVE (1e-9). The model's longest products have six factors
+(added inertia rho r^2 l^3, drag rho cd r l^3 qd^2): six factors of at most 1e6 stay below 1e36,
+inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15. Tiny values that are not
+divisors are harmless (a product underflows to 0, not to inf), so only divisors have a lower bound.
+Integers have the same bound (a 400-digit integer is a field error, not an OverflowError) and an
+explicit upper bound where they size a loop. What the rule cannot see (a product of many large
+factors) the finite check of the generated functions catches (``export.finite``).
 """
 from __future__ import annotations
 
@@ -17,6 +27,9 @@ import numpy as np
 from .model import freeze
 
 REQUIRED = object()
+MAX_MAGNITUDE = 1e6        # SI units: |x| of every number from a user
+MIN_POSITIVE = 1e-9        # SI units: the smallest value of a quantity bounded below by 0 (a divisor)
+MAGNITUDE = f"finite, magnitude <= {MAX_MAGNITUDE:g}"
 
 
 class ArmFileError(ValueError):
@@ -44,7 +57,7 @@ class Table:
         return f"{self.path}.{key}" if self.path else key
 
     def fail(self, key: str, expected: str, got=None) -> ArmFileError:
-        got_txt = "" if got is None else f", got {got!r} ({_kind(got)})"
+        got_txt = "" if got is None else f", got {_short(got)} ({_kind(got)})"
         return ArmFileError(f"{self.source}: field '{self.field(key)}': expected {expected}{got_txt}")
 
     def error(self, key: str, expected: str, got=None, placeholder=None):
@@ -76,7 +89,8 @@ class Table:
         return self.data[key]
 
     def number(self, key, default=REQUIRED, *, lo=None, lo_open=False, hi=None, unit=""):
-        bounds = _bounds_text(lo, lo_open, hi, unit)
+        lo_eff = MIN_POSITIVE if lo == 0.0 and lo_open else lo
+        bounds = _bounds_text(lo, lo_open, hi, unit, lo_eff)
         placeholder = (lo + 1.0 if lo is not None else 1.0) if hi is None else hi
         try:
             value = self.raw(key, default)
@@ -84,25 +98,30 @@ class Table:
             return placeholder
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return self.error(key, f"a number{bounds}", value, placeholder)
+        given = key in self.data                      # a default (possibly derived) has no magnitude bound
+        if not (_in_range(value) if given else math.isfinite(value)):
+            return self.error(key, f"a number{bounds} ({MAGNITUDE})",
+                              value, placeholder)
         value = float(value)
-        if not math.isfinite(value):
-            return self.error(key, f"a finite number{bounds}", value, placeholder)
-        if lo is not None and (value < lo or (lo_open and value == lo)):
+        if lo_eff is not None and (value < lo_eff or (lo_open and lo_eff == lo and value == lo)):
             return self.error(key, f"a number{bounds}", value, placeholder)
         if hi is not None and value > hi:
             return self.error(key, f"a number{bounds}", value, placeholder)
         return value
 
-    def integer(self, key, default=REQUIRED, *, lo=None):
+    def integer(self, key, default=REQUIRED, *, lo=None, hi=None):
+        bounds = " and ".join(([f">= {lo}"] if lo is not None else []) + ([f"<= {hi}"] if hi is not None else []))
+        expected = "an integer" + (f" {bounds}" if bounds else "")
         placeholder = lo if lo is not None else 1
         try:
             value = self.raw(key, default)
         except _Missing:
             return placeholder
         if isinstance(value, bool) or not isinstance(value, int):
-            return self.error(key, "an integer" + (f" >= {lo}" if lo is not None else ""), value, placeholder)
-        if lo is not None and value < lo:
-            return self.error(key, f"an integer >= {lo}", value, placeholder)
+            return self.error(key, expected, value, placeholder)
+        if ((lo is not None and value < lo) or (hi is not None and value > hi)
+                or abs(value) > MAX_MAGNITUDE):
+            return self.error(key, expected if hi is not None else f"{expected} ({MAGNITUDE})", value, placeholder)
         return value
 
     def string(self, key, default=REQUIRED, *, choices=None):
@@ -125,7 +144,8 @@ class Table:
             return placeholder
         if not (isinstance(value, (list, tuple)) and len(value) == size
                 and all(_is_num(x) for x in value)):
-            return self.error(key, f"a list of {size} numbers", value, placeholder)
+            return self.error(key, f"a list of {size} numbers ({MAGNITUDE})",
+                              value, placeholder)
         return tuple(float(x) for x in value)
 
     def matrix3(self, key, default=REQUIRED, *, scalar_ok=False):
@@ -143,7 +163,8 @@ class Table:
                         for r in value)):
             return freeze(np.array(value, dtype=float))
         what = "a number, " if scalar_ok else ""
-        return self.error(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list", value, freeze(np.eye(3)))
+        return self.error(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list "
+                          f"({MAGNITUDE})", value, freeze(np.eye(3)))
 
     def table(self, key, default=REQUIRED) -> "Table":
         try:
@@ -195,14 +216,26 @@ def duplicate_key(text: str) -> str | None:
 
 
 def _is_num(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and _in_range(x)
 
 
+def _in_range(x) -> bool:
+    """Finite and |x| <= MAX_MAGNITUDE; compared before float() so a huge int cannot overflow."""
+    return abs(x) <= MAX_MAGNITUDE if isinstance(x, int) else math.isfinite(x) and abs(x) <= MAX_MAGNITUDE
 
-def _bounds_text(lo, lo_open, hi, unit) -> str:
+
+def _short(value, limit: int = 80) -> str:
+    """repr(value), cut in the middle when long: a 50 MB name or a 400-digit integer stays one short line."""
+    big = isinstance(value, int) and value.bit_length() > 3 * limit     # str() of > 4300 digits raises
+    text = f"<an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits>" if big else repr(value)
+    return text if len(text) <= limit else f"{text[: limit // 2]}...({len(text)} characters)...{text[-limit // 4:]}"
+
+
+def _bounds_text(lo, lo_open, hi, unit, lo_eff=None) -> str:
     parts = []
     if lo is not None:
-        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+        least = f" (at least {lo_eff:g})" if lo_eff not in (None, lo) else ""
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}{least}")
     if hi is not None:
         parts.append(f"<= {hi:g}")
     text = (" " + " and ".join(parts)) if parts else ""
