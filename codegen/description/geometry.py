@@ -9,9 +9,16 @@ enclosing cylinder along the principal axis of all their points (meshes read wit
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from .schema import MAX_MAGNITUDE, ArmFileError
+
+MESH_MAX_BYTES = 64 * 2 ** 20      # a collision mesh larger than this is refused before it is read
+MESH_MAX_TRIANGLES = 10 ** 6       # binary STL: the header's count, checked before loading
 
 
 @dataclass(frozen=True)
@@ -37,12 +44,20 @@ class Shape:
         mesh = geometry.mesh
         import trimesh                       # only URDF arms with meshes need it
         path = resolve(mesh.filename)
+        check_mesh_file(Path(path), mesh.filename)
         try:
             loaded = trimesh.load(path, force="mesh")
         except (ValueError, OSError) as exc:
             raise FileNotFoundError(f"collision mesh {mesh.filename}: {exc}") from None
+        except Exception as exc:             # trimesh's loaders raise what their parsers raise
+            raise ArmFileError(f"collision mesh {mesh.filename}: cannot be read: {type(exc).__name__}: {exc}") from None
         scale = np.ones(3) if mesh.scale is None else np.broadcast_to(np.array(mesh.scale, dtype=float), (3,))
-        return Shape("mesh", transform, (), np.asarray(loaded.vertices) * scale, path)
+        vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float).reshape(-1, 3) * scale
+        if len(vertices) == 0 or not np.all(np.isfinite(vertices)) or np.abs(vertices).max() > MAX_MAGNITUDE:
+            raise ArmFileError(f"collision mesh {mesh.filename}: {len(vertices)} vertices, expected some, finite and "
+                               f"of magnitude <= {MAX_MAGNITUDE:g} m: fix the mesh or give the link's cylinder "
+                               "in the sidecar")
+        return Shape("mesh", transform, (), vertices, path)
 
     def sample(self) -> np.ndarray:
         """Points (link frame) that span the shape: vertices, or a primitive's extreme points."""
@@ -56,6 +71,31 @@ class Shape:
             ring = [(r * math.cos(a), r * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 16, endpoint=False)]
             local = np.array([[x, y, z] for x, y in ring for z in (-half, half)])
         return local @ self.transform[:3, :3].T + self.transform[:3, 3]
+
+
+def check_mesh_file(path: Path, name: str) -> None:
+    """Refuse, before reading it, a mesh that is missing, empty, too large, or (binary STL) whose header
+    claims more triangles than the limit or than the file holds."""
+    if not path.is_file():
+        return                               # trimesh's FileNotFoundError names it, with the install hint
+    size = path.stat().st_size
+    fix = "simplify the mesh or give the link's cylinder in the sidecar ([link.NAME] radius, length, axis)"
+    if size == 0:
+        raise ArmFileError(f"collision mesh {name}: the file is empty: {fix}")
+    if size > MESH_MAX_BYTES:
+        raise ArmFileError(f"collision mesh {name}: {size} bytes, more than the {MESH_MAX_BYTES} read: {fix}")
+    if path.suffix.lower() != ".stl":
+        return
+    with path.open("rb") as f:
+        head = f.read(84)
+    if head[:5].lower() == b"solid" and b"facet" in path.read_bytes()[:1024]:
+        return                               # ASCII STL: bounded by its size
+    count = struct.unpack("<I", head[80:84])[0] if len(head) == 84 else -1
+    if count < 0 or 84 + 50 * count != size:
+        raise ArmFileError(f"collision mesh {name}: a binary STL of {size} bytes whose header claims {count} "
+                           f"triangles ({84 + 50 * max(count, 0)} bytes): truncated or corrupt: {fix}")
+    if count > MESH_MAX_TRIANGLES:
+        raise ArmFileError(f"collision mesh {name}: {count} triangles, more than {MESH_MAX_TRIANGLES}: {fix}")
 
 
 def _oriented(axis: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ geometry (``geometry``), recorded in ``Setup``'s derived table so that it can be
 from __future__ import annotations
 
 import hashlib
+from collections import Counter
 import logging
 import tomllib
 from dataclasses import dataclass, replace
@@ -27,11 +28,13 @@ import numpy as np
 
 from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
-from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
-from .schema import ArmFileError, Table
+from .reader import (IDENTIFIER_CHARS, MAX_SLICES, NAME_RULE, _check_inertia, is_identifier, read_drive,
+                     read_fluid, read_hydro)
+from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short
 from .settings import Setup, read_controller, read_scenario
 
 MOVABLE = ("revolute", "continuous", "prismatic")
+URDF_NAME_MAX = 256     # characters of a link or joint name (they appear in messages and sidecar keys)
 
 
 @dataclass(frozen=True)
@@ -72,16 +75,33 @@ def _joint_motion(joint, value: float) -> np.ndarray:
     return t
 
 
+def package_root(urdf_path: Path) -> Path:
+    """The folder meshes must stay in: the nearest folder above the URDF with a ROS package.xml, else
+    the URDF's own folder."""
+    folder = urdf_path.resolve().parent
+    return next((f for f in (folder, *folder.parents) if (f / "package.xml").is_file()), folder)
+
+
 def _resolver(urdf_path: Path):
-    """package://PKG/rest -> a file: PKG is a folder above the URDF, or inside one (ROS layout)."""
+    """package://PKG/rest -> a file: PKG is a folder above the URDF, or inside one (ROS layout). A
+    relative path is relative to the URDF. The file must lie inside the package (PKG's folder, or
+    ``package_root``): ``../`` out of it and absolute paths are refused."""
+    def inside(candidate: Path, root: Path, name: str) -> str:
+        if not candidate.resolve().is_relative_to(root.resolve()):
+            raise ArmFileError(f"mesh '{name}' leaves its package folder {root}: give a path inside it")
+        return str(candidate)
+
     def resolve(name: str) -> str:
         if not name.startswith("package://"):
-            return name if Path(name).is_absolute() else str(urdf_path.parent / name)
+            if "://" in name or Path(name).is_absolute():
+                raise ArmFileError(f"mesh '{name}': an absolute path or URL is not followed; give it relative "
+                                   "to the URDF or as package://PACKAGE/path")
+            return inside(urdf_path.parent / name, package_root(urdf_path), name)
         package, _, rest = name[len("package://"):].partition("/")
         for folder in urdf_path.resolve().parents:
-            for candidate in ([folder / rest] if folder.name == package else []) + [folder / package / rest]:
-                if candidate.exists():
-                    return str(candidate)
+            for root in ([folder] if folder.name == package else []) + [folder / package]:
+                if (root / rest).exists():
+                    return inside(root / rest, root, name)
         return name
     return resolve
 
@@ -98,10 +118,125 @@ def _parse(path: Path):
     try:
         return yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   load_collision_meshes=False, filename_handler=_resolver(path))
+    except KeyError as exc:                           # yourdfpy: an element without a required attribute
+        raise ArmFileError(f"{path}: not a valid URDF: the attribute {exc} of an element is missing") from None
     except Exception as exc:                          # yourdfpy raises lxml and its own errors
         raise ArmFileError(f"{path}: not a valid URDF: {exc}") from None
     finally:
         log.setLevel(level)
+
+
+def _check_urdf(robot, source: str) -> None:
+    """The URDF's structure and numbers, before anything is computed from them: names unique and of
+    bounded length, joints between existing links forming one tree, every number finite and within
+    the arm file's bounds (schema: MAX_MAGNITUDE), masses and inertias as the arm file requires."""
+    errors: list[str] = []
+    top = Table({}, "", source, errors)
+    _check_tree(robot, source, errors)
+    for link in robot.links:
+        _check_inertial(link, source, errors)
+        for k, c in enumerate(link.collisions):
+            _check_geometry(c, f"link '{link.name}' collision {k + 1}", source, errors)
+    for j in robot.joints:
+        if not _finite_transform(j.origin):
+            errors.append(f"{source}: joint '{j.name}' <origin>: expected finite xyz and rpy of magnitude <= "
+                          f"{MAX_MAGNITUDE:g}")
+        if j.axis is not None and not _bounded(j.axis, 3):
+            errors.append(f"{source}: joint '{j.name}' <axis xyz>: expected 3 finite numbers of magnitude <= "
+                          f"{MAX_MAGNITUDE:g}, got {np.asarray(j.axis).tolist()}")
+    top.check()
+
+
+def _bounded(values, size: int | None = None, lo: float | None = None) -> bool:
+    arr = np.asarray(values, dtype=float).ravel()
+    return ((size is None or arr.size == size) and arr.size > 0 and bool(np.all(np.isfinite(arr)))
+            and bool(np.all(np.abs(arr) <= MAX_MAGNITUDE)) and (lo is None or bool(np.all(arr >= lo))))
+
+
+def _finite_transform(origin) -> bool:
+    return origin is None or (bool(np.all(np.isfinite(origin))) and _bounded(np.asarray(origin)[:3, 3]))
+
+
+def _check_tree(robot, source: str, errors: list) -> None:
+    links = [l.name for l in robot.links]
+    for kind, names in (("link", links), ("joint", [j.name for j in robot.joints])):
+        long = [n for n in names if len(n) > URDF_NAME_MAX]
+        if long:
+            errors.append(f"{source}: a {kind} name of {len(long[0])} characters: at most {URDF_NAME_MAX}")
+            return                                   # the names below would make long messages
+        twice = sorted(n for n, count in Counter(names).items() if count > 1)
+        if twice:
+            errors.append(f"{source}: {kind} name '{twice[0]}' given twice: names must be unique")
+    known, parent = set(links), {}
+    for j in robot.joints:
+        for end in ("parent", "child"):
+            if getattr(j, end) not in known:
+                errors.append(f"{source}: joint '{j.name}': its {end} link {_short(getattr(j, end))} is not in "
+                              "the URDF: add the link or fix the name")
+        if j.child in parent:
+            errors.append(f"{source}: link '{j.child}' is the child of two joints, "
+                          f"'{parent[j.child]}' and '{j.name}': a link has one parent joint")
+        parent.setdefault(j.child, j.name)
+    if errors:
+        return
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j.child)
+    reached, todo = set(), [l for l in links if l not in parent]
+    while todo:
+        link = todo.pop()
+        reached.add(link)
+        todo.extend(c for c in children.get(link, []) if c not in reached)
+    cycle = [l for l in links if l not in reached]
+    if cycle:
+        errors.append(f"{source}: the joints form a cycle through the links {', '.join(cycle[:8])}: "
+                      "a URDF is a tree; remove the joint that closes the loop")
+
+
+def _check_inertial(link, source: str, errors: list) -> None:
+    """An <inertial> as the arm file's link: mass >= 0, inertia symmetric positive semi-definite."""
+    inertial = link.inertial
+    if inertial is None:
+        return
+    where = f"link[{link.name}].inertial"
+    if inertial.inertia is None:
+        errors.append(f"{source}: link '{link.name}': <inertial> has no <inertia ixx=... iyy=... "
+                      "izz=... ixy=... ixz=... iyz=.../>: add it (zeros for a point mass); urdfdom refuses it too")
+        return
+    if not _finite_transform(inertial.origin):
+        errors.append(f"{source}: field '{where}.origin': expected finite xyz and rpy of magnitude <= "
+                      f"{MAX_MAGNITUDE:g}")
+    inertia = np.asarray(inertial.inertia, dtype=float)
+    t = Table({"mass": float(inertial.mass or 0.0), "inertia": inertia.tolist()}, where, source, errors)
+    t.number("mass", lo=0.0, unit="kg")
+    before = len(errors)
+    matrix = t.matrix3("inertia")
+    if len(errors) == before:
+        _check_inertia(t, matrix)
+
+
+def _check_geometry(collision, where: str, source: str, errors: list) -> None:
+    g = collision.geometry
+    if not _finite_transform(collision.origin):
+        errors.append(f"{source}: {where} <origin>: expected finite xyz and rpy of magnitude <= {MAX_MAGNITUDE:g}")
+    sizes = {"box": (lambda b: b.size, 3), "sphere": (lambda b: [b.radius], 1),
+             "cylinder": (lambda b: [b.radius, b.length], 2), "capsule": (lambda b: [b.radius, b.length], 2)}
+    for kind, (values, size) in sizes.items():
+        shape = getattr(g, kind, None)
+        if shape is not None and not _bounded(values(shape), size, MIN_POSITIVE):
+            errors.append(f"{source}: {where} <{kind}>: expected {size} size{'s' if size > 1 else ''} in "
+                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] m, got {np.asarray(values(shape)).tolist()}")
+            return
+    if g.mesh is not None:
+        if not g.mesh.filename:
+            errors.append(f"{source}: {where} <mesh>: has no filename: give filename=\"package://...\" or a "
+                          "primitive shape")
+        elif g.mesh.scale is not None and not (_bounded(g.mesh.scale, None, MIN_POSITIVE)
+                                                and np.asarray(g.mesh.scale).size in (1, 3)):
+            errors.append(f"{source}: {where} <mesh scale>: expected 1 or 3 numbers in [{MIN_POSITIVE:g}, "
+                          f"{MAX_MAGNITUDE:g}], got {np.asarray(g.mesh.scale).tolist()}")
+    elif all(getattr(g, k, None) is None for k in sizes):
+        errors.append(f"{source}: {where}: <geometry> has no shape: give a box, cylinder, sphere or mesh")
 
 
 def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:
@@ -114,7 +249,7 @@ def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:
         raise ArmFileError(f"{path}: no such hydrodynamics file: check the path") from None
     except OSError as exc:
         raise ArmFileError(f"{path}: cannot read the hydrodynamics file: {exc.strerror}") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except ValueError as exc:          # not UTF-8, TOMLDecodeError, or an integer of more than 4300 digits
         raise ArmFileError(f"{path}: not valid TOML: {exc}") from None
 
 
@@ -190,13 +325,15 @@ def load_urdf(path, hydro=None) -> Setup:
     """A URDF arm with its hydrodynamics sidecar (optional: defaults and derived cylinders)."""
     path = Path(path)
     robot = _parse(path).robot
+    _check_urdf(robot, str(path))
     data, source, raw = _sidecar(hydro)
     top = Table(data, "", source)
     name = top.string("name", "".join(c if c in IDENTIFIER_CHARS else "_" for c in robot.name.lower()) or "arm")
-    if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
-        raise top.fail("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name)
+    if not is_identifier(name):
+        hint = "" if top.has("name") else f" (from the URDF's robot name: give name = \"...\" in the sidecar)"
+        raise top.fail("name", NAME_RULE + hint, name)
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
-    slices = top.integer("slices", 10, lo=1)
+    slices = top.integer("slices", 10, lo=1, hi=MAX_SLICES)
     drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
@@ -220,6 +357,8 @@ def load_urdf(path, hydro=None) -> Setup:
     except FileNotFoundError as exc:
         raise ArmFileError(f"{path}: {exc}: install the robot's mesh package, or give the cylinders of the links "
                            "in the sidecar ([link.NAME] radius, length, axis)") from None
+    except ArmFileError as exc:                   # a mesh refused (geometry, _resolver)
+        raise ArmFileError(f"{path}: {exc}") from None
     _check_link_tables(link_tables, robot, moving, reduced.owner)
     links, derived = [], {}
     for i, (joint, body, shapes) in enumerate(reduced):
