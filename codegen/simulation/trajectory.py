@@ -23,6 +23,7 @@ from ..model.dynamics import gripper_jacobian
 IK_TOL = 1e-12        # m, Newton stops below this position residual
 IK_MAX_ITER = 20
 NEWTON_STEPS = 3     # per sample, from the second-order predictor
+MAX_REFERENCE_ROWS = 10 ** 6   # rows of a trajectory file's table (100 s at 0.1 ms; ~0.5 GB while built)
 
 
 class TrajectoryError(ValueError):
@@ -219,7 +220,7 @@ def load_trajectory(path, setup: Setup) -> Reference:
     point in the base frame; needs three or more joints, solved by inverse kinematics). Waypoints
     start at t = 0 and are interpolated by ``quintic_through``: at rest at both ends."""
     import tomllib
-    from ..description.schema import ArmFileError, Table
+    from ..description.schema import MAGNITUDE, MAX_MAGNITUDE, ArmFileError, Table, _in_range, _short
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -227,7 +228,7 @@ def load_trajectory(path, setup: Setup) -> Reference:
         raise TrajectoryError(f"{path}: no such trajectory file: check the path") from None
     except OSError as exc:
         raise TrajectoryError(f"{path}: cannot read the trajectory file: {exc.strerror}") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except ValueError as exc:            # not UTF-8, TOMLDecodeError, or an integer of more than 4300 digits
         raise TrajectoryError(f"{path}: not valid TOML: {exc}") from None
     t = Table(data, "", str(path))
     try:
@@ -240,22 +241,26 @@ def load_trajectory(path, setup: Setup) -> Reference:
     arm, ts = setup.arm, setup.controller.control_period
     width = 1 + (arm.n if kind == "joint" else 3)
     what = f"[t, q_0, ..., q_{arm.n - 1}]" if kind == "joint" else "[t, x, y, z]"
-    expected = f"two or more lists {what} of {width} finite numbers for the {arm.n}-joint arm {arm.name}"
+    expected = f"two or more lists {what} of {width} numbers ({MAGNITUDE}) for the {arm.n}-joint arm {arm.name}"
     if not (isinstance(rows, list) and len(rows) >= 2):
         raise TrajectoryError(f"{path}: field 'waypoints': expected {expected}")
     for k, row in enumerate(rows):
         if not (isinstance(row, list) and len(row) == width):
             raise TrajectoryError(f"{path}: field 'waypoints', row {k + 1}: expected {width} numbers {what}, "
                                   f"got {row!r}")
-        bad = [x for x in row if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)]
+        bad = [x for x in row if isinstance(x, bool) or not isinstance(x, (int, float)) or not _in_range(x)]
         if bad:
-            raise TrajectoryError(f"{path}: field 'waypoints', row {k + 1}: {bad[0]!r} is not a finite number "
-                                  f"(expected {expected})")
+            raise TrajectoryError(f"{path}: field 'waypoints', row {k + 1}: {_short(bad[0])} is not a finite number "
+                                  f"of magnitude <= {MAX_MAGNITUDE:g} (expected {expected})")
     table = np.array(rows, dtype=float)
     knots = table[:, 0]
     if knots[0] != 0.0 or not np.all(np.diff(knots) > 0):
         raise TrajectoryError(f"{path}: field 'waypoints': times must start at 0 and increase, got {knots.tolist()}")
     steps = knots[-1] / ts
+    if steps + 1 > MAX_REFERENCE_ROWS:
+        raise TrajectoryError(f"{path}: field 'waypoints': the last time {knots[-1]:g} s makes {steps + 1:.4g} rows "
+                              f"at the control period {ts:g} s, more than {MAX_REFERENCE_ROWS}: shorten the "
+                              "trajectory or lengthen controller.control_period")
     if abs(steps - round(steps)) > 1e-6:
         raise TrajectoryError(f"{path}: field 'waypoints': the last time {knots[-1]:g} s is not a multiple of the "
                               f"control period {ts:g} s (the table must end exactly at the last waypoint, at rest)")
