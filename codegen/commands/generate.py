@@ -5,6 +5,7 @@ from pathlib import Path
 
 from ..description.settings import Setup
 from ..export.catalog import all_exports
+from ..export.finite import check_finite
 from ..export.render import render, render_st, write
 from ..paths import UsageError
 
@@ -23,7 +24,9 @@ def generate(setup: Setup, out: str | Path | None, precision: str = "double", ta
     folder = Path(out) if out else Path(default_folder(setup.arm.name, precision, target))
     if folder.exists() and not folder.is_dir():
         raise UsageError(f"--out {folder}: exists and is not a folder; give a folder path")
-    files = TARGETS[target](setup, all_exports(setup), precision)
+    exports = all_exports(setup)
+    check_finite(setup, exports)
+    files = TARGETS[target](setup, exports, precision)
     if setup.derived:
         files[f"{setup.arm.name}_fluid.toml"] = derived_fluid_toml(setup)
     return write(files, folder)

@@ -27,7 +27,7 @@ from .settings import Setup, read_controller, read_scenario
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
 NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
 NAME_RULE = f"a lower-case C identifier (letters, digits, _) of at most {NAME_MAX} characters, used as symbol prefix"
-MAX_SLICES = 1000       # drag-integral slices per link: each adds code; more changes nothing measurable
+MAX_SLICES = 100        # drag-integral slices per link: each adds code (100 slices: ~3 s to generate puma3)
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
 DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
                    k_v="N m s/rad", M_fr="N m")

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..description.settings import Setup
 from ..export.catalog import all_exports
+from ..export.finite import check_finite
 from ..export.render import render, write
 from ..paths import C_HARNESS
 from ..progress import QUIET, Progress
@@ -73,12 +74,14 @@ def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precisi
     """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path."""
     progress("reference trajectory" + (f" from {trajectory}" if trajectory else " (the paper's path, by IK)"))
     ref = reference(setup, trajectory)
+    exports = all_exports(setup)
+    check_finite(setup, exports)                 # before anything is written
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     name = setup.arm.name
     model = folder / "generated" / (name if precision == "double" else f"{name}_{precision}")
     progress(f"generating C for {name} into {model}")
-    write(render(setup, all_exports(setup), precision), model)
+    write(render(setup, exports, precision), model)
     progress("building the C harness (CMake)")
     exe = build_harness(model, name, (folder / f"build_{precision}").resolve())
     ref_csv = folder / "reference.csv"
