@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .schema import MAX_MAGNITUDE, ArmFileError
+from .schema import MAX_MAGNITUDE, ArmFileError, clip
 
 MESH_MAX_BYTES = 64 * 2 ** 20      # a collision mesh larger than this is refused before it is read
 MESH_MAX_TRIANGLES = 10 ** 6       # binary STL: the header's count, checked before loading
@@ -43,18 +43,18 @@ class Shape:
             return Shape("capsule", transform, (geometry.capsule.radius, geometry.capsule.length))
         mesh = geometry.mesh
         import trimesh                       # only URDF arms with meshes need it
-        path = resolve(mesh.filename)
-        check_mesh_file(Path(path), mesh.filename)
+        path, name = resolve(mesh.filename), clip(mesh.filename, 200)
+        check_mesh_file(Path(path), name)
         try:
             loaded = trimesh.load(path, force="mesh")
         except (ValueError, OSError) as exc:
-            raise FileNotFoundError(f"collision mesh {mesh.filename}: {exc}") from None
+            raise FileNotFoundError(f"collision mesh {name}: {clip(str(exc), 300)}") from None
         except Exception as exc:             # trimesh's loaders raise what their parsers raise
-            raise ArmFileError(f"collision mesh {mesh.filename}: cannot be read: {type(exc).__name__}: {exc}") from None
+            raise ArmFileError(f"collision mesh {name}: cannot be read: {type(exc).__name__}: {clip(str(exc), 300)}") from None
         scale = np.ones(3) if mesh.scale is None else np.broadcast_to(np.array(mesh.scale, dtype=float), (3,))
         vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float).reshape(-1, 3) * scale
         if len(vertices) == 0 or not np.all(np.isfinite(vertices)) or np.abs(vertices).max() > MAX_MAGNITUDE:
-            raise ArmFileError(f"collision mesh {mesh.filename}: {len(vertices)} vertices, expected some, finite and "
+            raise ArmFileError(f"collision mesh {name}: {len(vertices)} vertices, expected some, finite and "
                                f"of magnitude <= {MAX_MAGNITUDE:g} m: fix the mesh or give the link's cylinder "
                                "in the sidecar")
         return Shape("mesh", transform, (), vertices, path)

@@ -228,6 +228,11 @@ def _short(value, limit: int = 80) -> str:
     """repr(value), cut in the middle when long: a 50 MB name or a 400-digit integer stays one short line."""
     big = isinstance(value, int) and value.bit_length() > 3 * limit     # str() of > 4300 digits raises
     text = f"<an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits>" if big else repr(value)
+    return clip(text, limit)
+
+
+def clip(text: str, limit: int = 80) -> str:
+    """``text`` cut in the middle when longer than ``limit`` characters (a message stays one short line)."""
     return text if len(text) <= limit else f"{text[: limit // 2]}...({len(text)} characters)...{text[-limit // 4:]}"
 
 

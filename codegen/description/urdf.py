@@ -30,7 +30,7 @@ from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
 from .reader import (IDENTIFIER_CHARS, MAX_SLICES, NAME_RULE, _check_inertia, is_identifier, read_drive,
                      read_fluid, read_hydro)
-from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short
+from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short, clip
 from .settings import Setup, read_controller, read_scenario
 
 MOVABLE = ("revolute", "continuous", "prismatic")
@@ -88,13 +88,13 @@ def _resolver(urdf_path: Path):
     ``package_root``): ``../`` out of it and absolute paths are refused."""
     def inside(candidate: Path, root: Path, name: str) -> str:
         if not candidate.resolve().is_relative_to(root.resolve()):
-            raise ArmFileError(f"mesh '{name}' leaves its package folder {root}: give a path inside it")
+            raise ArmFileError(f"mesh '{clip(name, 200)}' leaves its package folder {root}: give a path inside it")
         return str(candidate)
 
     def resolve(name: str) -> str:
         if not name.startswith("package://"):
             if "://" in name or Path(name).is_absolute():
-                raise ArmFileError(f"mesh '{name}': an absolute path or URL is not followed; give it relative "
+                raise ArmFileError(f"mesh '{clip(name, 200)}': an absolute path or URL is not followed; give it relative "
                                    "to the URDF or as package://PACKAGE/path")
             return inside(urdf_path.parent / name, package_root(urdf_path), name)
         package, _, rest = name[len("package://"):].partition("/")
@@ -121,7 +121,7 @@ def _parse(path: Path):
     except KeyError as exc:                           # yourdfpy: an element without a required attribute
         raise ArmFileError(f"{path}: not a valid URDF: the attribute {exc} of an element is missing") from None
     except Exception as exc:                          # yourdfpy raises lxml and its own errors
-        raise ArmFileError(f"{path}: not a valid URDF: {exc}") from None
+        raise ArmFileError(f"{path}: not a valid URDF: {clip(str(exc), 300)}") from None
     finally:
         log.setLevel(level)
 
@@ -359,6 +359,8 @@ def load_urdf(path, hydro=None) -> Setup:
                            "in the sidecar ([link.NAME] radius, length, axis)") from None
     except ArmFileError as exc:                   # a mesh refused (geometry, _resolver)
         raise ArmFileError(f"{path}: {exc}") from None
+    except OSError as exc:                        # a mesh path the system cannot open (too long, ...)
+        raise ArmFileError(f"{path}: a collision mesh {clip(str(exc.filename), 200)}: {exc.strerror}") from None
     _check_link_tables(link_tables, robot, moving, reduced.owner)
     links, derived = [], {}
     for i, (joint, body, shapes) in enumerate(reduced):
