@@ -207,3 +207,11 @@ def test_bad_trajectory_is_refused_before_anything_is_built(case, tmp_path, caps
     path.write_text(text)
     out = tmp_path / "out"
     refused(["run", "--trajectory", str(path), "--out", str(out)], capsys, out, fragment)
+
+
+def test_scenario_too_long_for_a_table_is_refused_before_anything_is_built(tmp_path, capsys, monkeypatch):
+    import codegen.simulation.harness as harness
+    monkeypatch.setattr(harness, "build_harness", lambda *a, **k: pytest.fail("the harness was built"))
+    path = arm_file(tmp_path, lambda d: d.setdefault("scenario", {}).update(duration=1e5))
+    out = tmp_path / "out"
+    refused(["run", str(path), "--out", str(out)], capsys, out, "more than 1000000")

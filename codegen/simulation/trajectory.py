@@ -23,7 +23,7 @@ from ..model.dynamics import gripper_jacobian
 IK_TOL = 1e-12        # m, Newton stops below this position residual
 IK_MAX_ITER = 20
 NEWTON_STEPS = 3     # per sample, from the second-order predictor
-MAX_REFERENCE_ROWS = 10 ** 6   # rows of a trajectory file's table (100 s at 0.1 ms; ~0.5 GB while built)
+MAX_REFERENCE_ROWS = 10 ** 6   # rows of a reference table (100 s at 0.1 ms; ~0.5 GB while built)
 
 
 class TrajectoryError(ValueError):
@@ -165,6 +165,10 @@ def reference(setup: Setup, trajectory=None) -> Reference:
     if trajectory is not None:
         return load_trajectory(trajectory, setup)
     arm, sc, ts = setup.arm, setup.scenario, setup.controller.control_period
+    if sc.duration / ts + 1 > MAX_REFERENCE_ROWS:
+        raise TrajectoryError(f"scenario.duration {sc.duration:g} s at controller.control_period {ts:g} s makes "
+                              f"{sc.duration / ts + 1:.4g} rows, more than {MAX_REFERENCE_ROWS}: shorten it or "
+                              "lengthen the period")
     steps = int(round(sc.duration / ts))
     times = np.arange(steps + 1) * ts
     total = _path_length(sc)
