@@ -167,3 +167,33 @@ def test_cli_warnings_are_one_line_each(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 2 and all(l.startswith("warning: ") and "triangle inequality" in l for l in lines), lines
+
+
+MAGNITUDE_EDGES = [   # (link field, value, accepted): the schema's rule at its edges
+    ("mass", 1e6, True), ("mass", 1.000001e6, False), ("d", -1e6, True), ("d", -1.000001e6, False),
+    ("radius", 1e-9, True), ("radius", 0.9e-9, False), ("com", [1e-300, 0.0, 0.0], True),
+    ("mass", 10 ** 6, True), ("mass", 10 ** 6 + 1, False), ("mass", 10 ** 400, False),
+]
+
+
+@pytest.mark.parametrize("key,value,accepted", MAGNITUDE_EDGES)
+def test_magnitude_rule_at_its_edges(key, value, accepted, tmp_path):
+    from codegen.description.schema import MAX_MAGNITUDE, MIN_POSITIVE
+    assert (MAX_MAGNITUDE, MIN_POSITIVE) == (1e6, 1e-9)    # the edges below are these constants'
+    path = _write(tmp_path, _mutate(lambda d: d["link"][1].update({key: value})))
+    if accepted:
+        load_arm(path)
+        return
+    with pytest.raises(ArmFileError, match=rf"'link\[1\]\.{key}'") as info:
+        load_arm(path)
+    message = str(info.value)
+    assert len(message) < 500 and ("magnitude" in message or "at least" in message), message
+
+
+def test_slices_bounded_and_name_length_bounded(tmp_path):
+    from codegen.description.reader import MAX_SLICES, NAME_MAX
+    load_arm(_write(tmp_path, _mutate(lambda d: d.update(slices=MAX_SLICES, name="a" * NAME_MAX))))
+    with pytest.raises(ArmFileError, match=rf"'slices': expected an integer >= 1 and <= {MAX_SLICES}"):
+        load_arm(_write(tmp_path, _mutate(lambda d: d.update(slices=MAX_SLICES + 1))))
+    with pytest.raises(ArmFileError, match=f"at most {NAME_MAX} characters"):
+        load_arm(_write(tmp_path, _mutate(lambda d: d.update(name="a" * (NAME_MAX + 1)))))
