@@ -330,8 +330,10 @@ def load_urdf(path, hydro=None) -> Setup:
     top = Table(data, "", source)
     name = top.string("name", "".join(c if c in IDENTIFIER_CHARS else "_" for c in robot.name.lower()) or "arm")
     if not is_identifier(name):
-        hint = "" if top.has("name") else f" (from the URDF's robot name: give name = \"...\" in the sidecar)"
-        raise top.fail("name", NAME_RULE + hint, name)
+        if not top.has("name"):
+            raise ArmFileError(f"{path}: the robot name {_short(robot.name)} does not make {NAME_RULE}: give "
+                               "name = \"...\" in the hydrodynamics sidecar (--hydro)")
+        raise top.fail("name", NAME_RULE, name)
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
     slices = top.integer("slices", 10, lo=1, hi=MAX_SLICES)
     drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
