@@ -109,3 +109,11 @@ def test_trajectory_end_must_be_on_the_grid_and_after_the_settle_time(text, frag
 def test_a_folder_as_trajectory_is_refused(tmp_path):
     with pytest.raises(TrajectoryError, match="cannot read the trajectory file"):
         load_trajectory(tmp_path, codegen.default_setup())
+
+
+def test_waypoints_closer_than_the_control_period_are_refused(tmp_path):
+    """A segment shorter than the period divides by its length squared (1e-300 s apart gave NaN)."""
+    path = tmp_path / "t.toml"
+    path.write_text('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0], [1e-300, 0.1, 0.1, 0.1], [1.0, 0, 0, 0]]\n')
+    with pytest.raises(TrajectoryError, match=r"rows 1 and 2: 1e-300 s apart, less than the control period"):
+        load_trajectory(path, codegen.default_setup())

@@ -143,7 +143,7 @@ def _check_urdf(robot, source: str) -> None:
                           f"{MAX_MAGNITUDE:g}")
         if j.axis is not None and not _bounded(j.axis, 3):
             errors.append(f"{source}: joint '{j.name}' <axis xyz>: expected 3 finite numbers of magnitude <= "
-                          f"{MAX_MAGNITUDE:g}, got {np.asarray(j.axis).tolist()}")
+                          f"{MAX_MAGNITUDE:g}, got {clip(str(np.asarray(j.axis).tolist()), 200)}")
     top.check()
 
 
@@ -225,16 +225,16 @@ def _check_geometry(collision, where: str, source: str, errors: list) -> None:
         shape = getattr(g, kind, None)
         if shape is not None and not _bounded(values(shape), size, MIN_POSITIVE):
             errors.append(f"{source}: {where} <{kind}>: expected {size} size{'s' if size > 1 else ''} in "
-                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] m, got {np.asarray(values(shape)).tolist()}")
+                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] m, got {clip(str(np.asarray(values(shape)).tolist()), 200)}")
             return
     if g.mesh is not None:
         if not g.mesh.filename:
             errors.append(f"{source}: {where} <mesh>: has no filename: give filename=\"package://...\" or a "
                           "primitive shape")
-        elif g.mesh.scale is not None and not (_bounded(g.mesh.scale, None, MIN_POSITIVE)
+        elif g.mesh.scale is not None and not (_bounded(np.abs(g.mesh.scale), None, MIN_POSITIVE)   # < 0: mirrored
                                                 and np.asarray(g.mesh.scale).size in (1, 3)):
-            errors.append(f"{source}: {where} <mesh scale>: expected 1 or 3 numbers in [{MIN_POSITIVE:g}, "
-                          f"{MAX_MAGNITUDE:g}], got {np.asarray(g.mesh.scale).tolist()}")
+            errors.append(f"{source}: {where} <mesh scale>: expected 1 or 3 numbers of magnitude in "
+                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}], got {clip(str(np.asarray(g.mesh.scale).tolist()), 200)}")
     elif all(getattr(g, k, None) is None for k in sizes):
         errors.append(f"{source}: {where}: <geometry> has no shape: give a box, cylinder, sphere or mesh")
 

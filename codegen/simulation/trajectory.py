@@ -224,7 +224,7 @@ def load_trajectory(path, setup: Setup) -> Reference:
     point in the base frame; needs three or more joints, solved by inverse kinematics). Waypoints
     start at t = 0 and are interpolated by ``quintic_through``: at rest at both ends."""
     import tomllib
-    from ..description.schema import MAGNITUDE, MAX_MAGNITUDE, ArmFileError, Table, _in_range, _short
+    from ..description.schema import MAGNITUDE, MAX_MAGNITUDE, ArmFileError, Table, _in_range, _short, clip
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -259,7 +259,12 @@ def load_trajectory(path, setup: Setup) -> Reference:
     table = np.array(rows, dtype=float)
     knots = table[:, 0]
     if knots[0] != 0.0 or not np.all(np.diff(knots) > 0):
-        raise TrajectoryError(f"{path}: field 'waypoints': times must start at 0 and increase, got {knots.tolist()}")
+        raise TrajectoryError(f"{path}: field 'waypoints': times must start at 0 and increase, got "
+                              f"{clip(str(knots.tolist()), 200)}")
+    if np.diff(knots).min() < ts * (1 - 1e-9):         # a shorter segment divides by its length squared
+        k = int(np.argmin(np.diff(knots)))
+        raise TrajectoryError(f"{path}: field 'waypoints', rows {k + 1} and {k + 2}: {knots[k + 1] - knots[k]:g} s "
+                              f"apart, less than the control period {ts:g} s: space the waypoints further")
     steps = knots[-1] / ts
     if steps + 1 > MAX_REFERENCE_ROWS:
         raise TrajectoryError(f"{path}: field 'waypoints': the last time {knots[-1]:g} s makes {steps + 1:.4g} rows "
