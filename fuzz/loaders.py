@@ -347,9 +347,11 @@ def judge(load, paths, deep: bool = False) -> tuple[str, str | None]:
 # -- the campaign ---------------------------------------------------------------------------
 
 def fuzz(target: str, runs: int | None = None, seconds: float | None = None, seed: int = 0,
-         timeout: float = 10.0, findings_dir: Path | None = None, build_every: int = 50) -> dict:
+         timeout: float = 10.0, findings_dir: Path | None = None, build_every: int = 50,
+         progress: float = 0.0) -> dict:
     """Fuzz one target for ``runs`` inputs or ``seconds``; returns counts and findings. Every
-    ``build_every``-th arm or URDF input is also built and checked as ``generate`` does (0: never)."""
+    ``build_every``-th arm or URDF input is also built and checked as ``generate`` does (0: never);
+    every ``progress`` seconds (0: never) the counts so far go to stderr."""
     rng = random.Random(seed)
     counts = {"loaded": 0, "refused": 0, "finding": 0}
     findings: dict[str, int] = {}
@@ -358,6 +360,7 @@ def fuzz(target: str, runs: int | None = None, seconds: float | None = None, see
         work.mkdir(parents=True)
         t = Target(target, work)
         start, n = time.perf_counter(), 0
+        last = start
         old = signal.signal(signal.SIGALRM, _alarm)
         try:
             while (runs is None or n < runs) and (seconds is None or time.perf_counter() - start < seconds):
@@ -372,6 +375,10 @@ def fuzz(target: str, runs: int | None = None, seconds: float | None = None, see
                 signal.setitimer(signal.ITIMER_REAL, 0)
                 counts[verdict] += 1
                 n += 1
+                if progress and time.perf_counter() - last >= progress:
+                    last = time.perf_counter()
+                    print(json.dumps({"target": target, "inputs": n, "seconds": round(last - start), **counts,
+                                      "findings": len(findings)}), file=sys.stderr, flush=True)
                 if key is not None:
                     key = f"{target}: {key}"
                     if key not in findings and findings_dir is not None:
@@ -425,7 +432,8 @@ def main(argv=None) -> int:
     _limit_memory(args.memory_mb)
     total = 0
     for target in (TARGETS if args.target == "all" else (args.target,)):
-        result = fuzz(target, args.runs, seconds, args.seed, args.timeout, args.findings / target, args.build_every)
+        result = fuzz(target, args.runs, seconds, args.seed, args.timeout, args.findings / target, args.build_every,
+                      progress=60.0)
         print(json.dumps(result), flush=True)
         total += len(result["findings"])
     return 1 if total else 0
