@@ -59,7 +59,7 @@ ARM_CASES = {                                    # issue 20: numbers Python cann
     "gravity 1e308": (lambda d: d.update(gravity=[0.0, 0.0, -1e308]), "'gravity'"),
     "name of 1 MB": (lambda d: d.update(name="a" * 2 ** 20), "at most 64 characters"),
     "products overflow float": (lambda d: (d.setdefault("fluid", {}).update(density=1e6), d["link"][1].update(
-        radius=1e6, length=1e6, fluid={"cd_transverse": 1e6, "cd_axial": 1e6})), "when link[1]"),
+        radius=1e6, length=1e6, fluid={"cd_transverse": 1e6, "cd_axial": 1e6})), "finite when link[1]"),
 }
 
 

@@ -4,9 +4,9 @@ The magnitude rule of ``description.schema`` bounds each number a user gives; a 
 large factors can still overflow (in double, or in float where the C is generated in float). Here
 each exported CasADi function is evaluated at rest, at moderate and at unit inputs; an output that is
 NaN, infinite, or beyond float's range is refused, and the culprit is named by replacing, one at a
-time, each link (its masses, lengths, fluid and drive values, by a typical link's) and then the arm's
-gravity and fluid and the controller and scenario settings (by the default arm's) until the function
-is finite again. Only a failure pays for that search; the passing check costs one call per state.
+time, each link (its masses, lengths, fluid and drive values, by a typical link's) and the arm's
+gravity and fluid and the controller and scenario settings (by the default arm's): those after which
+the function is finite are named. Only a failure pays for that search; the passing check costs one call per state.
 """
 from __future__ import annotations
 
@@ -60,18 +60,17 @@ def _culprit(setup: Setup, function_name: str) -> str:
         return _bad_state(export.function) is None
 
     arm = setup.arm
+    candidates = {}
     for i, link in enumerate(arm.links):
         model = typical.arm.links[min(i, typical.arm.n - 1)]
         benign = replace(model, joint=link.joint, rotation=link.rotation, joint_axis=link.joint_axis)
-        links = arm.links[:i] + (benign,) + arm.links[i + 1:]
-        if finite_with(replace(setup, arm=replace(arm, links=links))):
-            return (f"it is finite when link[{i}] (0-based, base to tip) has typical values: check its mass, com, "
-                    "inertia, placement (d, a), cylinder, buoyancy, fluid coefficients and drive, whose products "
-                    "overflow")
-    for what, candidate in (("gravity", replace(setup, arm=replace(arm, gravity=typical.arm.gravity))),
-                            ("[fluid]", replace(setup, arm=replace(arm, fluid=typical.arm.fluid))),
-                            ("[controller]", replace(setup, controller=typical.controller)),
-                            ("[scenario]", replace(setup, scenario=typical.scenario))):
-        if finite_with(candidate):
-            return f"it is finite with the default arm's {what}: check the values of {what}"
-    return "no single link or section is the cause: check the magnitudes of the masses, lengths and gains together"
+        candidates[f"link[{i}]"] = replace(setup, arm=replace(arm, links=arm.links[:i] + (benign,) + arm.links[i + 1:]))
+    candidates.update({"gravity": replace(setup, arm=replace(arm, gravity=typical.arm.gravity)),
+                       "[fluid]": replace(setup, arm=replace(arm, fluid=typical.arm.fluid)),
+                       "[controller]": replace(setup, controller=typical.controller),
+                       "[scenario]": replace(setup, scenario=typical.scenario)})
+    culprits = [what for what, candidate in candidates.items() if finite_with(candidate)]
+    if not culprits:
+        return "no single link or section is the cause: check the magnitudes of the masses, lengths and gains together"
+    return (f"it is finite when {' or '.join(culprits)} takes the default arm's values (links 0-based, base to tip): "
+            "check their masses, lengths, placements, fluid coefficients, drives and gains, whose products overflow")
