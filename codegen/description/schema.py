@@ -12,8 +12,8 @@ model may divide by) also >= MIN_POSITIVE (1e-9). The model's longest products h
 (added inertia rho r^2 l^3, drag rho cd r l^3 qd^2): six factors of at most 1e6 stay below 1e36,
 inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15. Tiny values that are not
 divisors are harmless (a product underflows to 0, not to inf), so only divisors have a lower bound.
-Integers have the same bound (a 400-digit integer is a field error, not an OverflowError) and an
-explicit upper bound where they size a loop. What the rule cannot see (a product of many large
+Integers have the same bound (a 400-digit integer is a field error, not an OverflowError) unless the
+reader gives its own ``hi`` (a loop size: lower; a seed: may be higher). What the rule cannot see (a product of many large
 factors) the finite check of the generated functions catches (``export.finite``).
 """
 from __future__ import annotations
@@ -89,7 +89,7 @@ class Table:
         return self.data[key]
 
     def number(self, key, default=REQUIRED, *, lo=None, lo_open=False, hi=None, unit=""):
-        lo_eff = MIN_POSITIVE if lo == 0.0 and lo_open else lo
+        lo_eff = MIN_POSITIVE if lo == 0.0 and lo_open else lo      # a divisor: at least MIN_POSITIVE
         bounds = _bounds_text(lo, lo_open, hi, unit, lo_eff)
         placeholder = (lo + 1.0 if lo is not None else 1.0) if hi is None else hi
         try:
@@ -100,8 +100,7 @@ class Table:
             return self.error(key, f"a number{bounds}", value, placeholder)
         given = key in self.data                      # a default (possibly derived) has no magnitude bound
         if not (_in_range(value) if given else math.isfinite(value)):
-            return self.error(key, f"a number{bounds} ({MAGNITUDE})",
-                              value, placeholder)
+            return self.error(key, f"a number{bounds} ({MAGNITUDE})", value, placeholder)
         value = float(value)
         if lo_eff is not None and (value < lo_eff or (lo_open and lo_eff == lo and value == lo)):
             return self.error(key, f"a number{bounds}", value, placeholder)
@@ -119,8 +118,7 @@ class Table:
             return placeholder
         if isinstance(value, bool) or not isinstance(value, int):
             return self.error(key, expected, value, placeholder)
-        if ((lo is not None and value < lo) or (hi is not None and value > hi)
-                or abs(value) > MAX_MAGNITUDE):
+        if (lo is not None and value < lo) or (value > hi if hi is not None else abs(value) > MAX_MAGNITUDE):
             return self.error(key, expected if hi is not None else f"{expected} ({MAGNITUDE})", value, placeholder)
         return value
 
@@ -144,8 +142,7 @@ class Table:
             return placeholder
         if not (isinstance(value, (list, tuple)) and len(value) == size
                 and all(_is_num(x) for x in value)):
-            return self.error(key, f"a list of {size} numbers ({MAGNITUDE})",
-                              value, placeholder)
+            return self.error(key, f"a list of {size} numbers ({MAGNITUDE})", value, placeholder)
         return tuple(float(x) for x in value)
 
     def matrix3(self, key, default=REQUIRED, *, scalar_ok=False):
