@@ -18,9 +18,9 @@ geometry (``geometry``), recorded in ``Setup``'s derived table so that it can be
 from __future__ import annotations
 
 import hashlib
-from collections import Counter
 import logging
 import tomllib
+from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
 
