@@ -53,7 +53,8 @@ TOML_VALUES = ["0", "-0.0", "-1", "1", "1e308", "-1e308", "1e-300", "1e200", "1e
                "-inf", '"x"', '""', '"' + "a" * 5000 + '"', "[]", "[1e308, 1e308, 0]", "[[1, 2], [3]]", "{}",
                "true", "{ a = 1 }", "[0, 0]", "[1, 2, 3, 4]", '["pid"]', '[["pid"]]', "10000000000",
                '"../../etc/passwd"', '{ dist = "normal", mean = 0, std = 0 }', '{ dist = "uniform", low = 1, high = 0 }',
-               '{ dist = "normal", mean = 1, std = 1 }', '{ dist = "choice", values = [] }', "1979-05-27"]
+               '{ dist = "normal", mean = 1, std = 1 }', '{ dist = "choice", values = [] }', "1979-05-27",
+               "[" * 3000 + "]" * 3000]
 XML_VALUES = ["", "nan", "inf", "-1", "0", "1e308", "-1e308", "1e-300", "1 1", "1 2 3 4", "1e308 1e308 0", "abc",
               "x" * 5000, "../outside.stl", "package://x/../../outside.stl", "/etc/hostname", "file:///etc/hostname",
               "fixed", "floating", "planar", "continuous", "prismatic", "0 0 0", "m" * 300 + ".stl", "a/" * 3000 + "m.stl",

@@ -215,3 +215,17 @@ def test_scenario_too_long_for_a_table_is_refused_before_anything_is_built(tmp_p
     path = arm_file(tmp_path, lambda d: d.setdefault("scenario", {}).update(duration=1e5))
     out = tmp_path / "out"
     refused(["run", str(path), "--out", str(out)], capsys, out, "more than 1000000")
+
+
+DEEP = "x = " + "[" * 100000 + "]" * 100000 + "\n"     # tomllib's recursion: RecursionError before
+
+
+def test_toml_nested_too_deeply_is_a_message_in_every_toml_loader(tmp_path, capsys):
+    deep = tmp_path / "deep.toml"
+    deep.write_text(DEEP)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(two_links())
+    out = tmp_path / "out"
+    refused(["generate", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
+    refused(["generate", str(urdf), "--hydro", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
+    refused(["run", "--trajectory", str(deep), "--out", str(out)], capsys, out, "nested too deeply")

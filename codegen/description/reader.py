@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -21,7 +20,7 @@ import numpy as np
 
 from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
-from .schema import REQUIRED, ArmFileError, Table, duplicate_key
+from .schema import REQUIRED, ArmFileError, Table, duplicate_key, loads_toml
 from .settings import Setup, read_controller, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
@@ -38,7 +37,7 @@ def read_arm_file(path) -> Setup:
     path = Path(path)
     try:
         raw = path.read_bytes()
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = loads_toml(raw.decode("utf-8"))
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such arm file: check the path") from None
     except IsADirectoryError:

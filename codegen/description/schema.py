@@ -21,6 +21,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import tomllib
 
 import numpy as np
 
@@ -189,6 +190,15 @@ class Table:
             where = f"table '{self.path}'" if self.path else "the top level"
             self.errors.append(f"{self.source}: unknown field '{self.field(key)}' in {where}: "
                                f"remove it or fix its spelling (known: {', '.join(sorted(self.used))})")
+
+
+def loads_toml(text: str) -> dict:
+    """``tomllib.loads``; arrays or tables nested too deep for its recursion are a ValueError like any
+    other bad TOML (so is an integer of more than 4300 digits)."""
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise ValueError("arrays or inline tables nested too deeply") from None
 
 
 def duplicate_key(text: str) -> str | None:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import tomllib
 from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -30,7 +29,7 @@ from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
 from .reader import (IDENTIFIER_CHARS, MAX_SLICES, NAME_RULE, _check_inertia, is_identifier, read_drive,
                      read_fluid, read_hydro)
-from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short, clip
+from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short, clip, loads_toml
 from .settings import Setup, read_controller, read_scenario
 
 MOVABLE = ("revolute", "continuous", "prismatic")
@@ -244,7 +243,7 @@ def _sidecar(path: Path | None) -> tuple[dict, str, bytes]:
         return {}, "<no sidecar>", b""
     try:
         raw = Path(path).read_bytes()
-        return tomllib.loads(raw.decode("utf-8")), str(path), raw
+        return loads_toml(raw.decode("utf-8")), str(path), raw
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such hydrodynamics file: check the path") from None
     except OSError as exc:

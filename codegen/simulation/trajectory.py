@@ -223,11 +223,11 @@ def load_trajectory(path, setup: Setup) -> Reference:
     (s; rad | m), or ``kind = "cartesian"`` and ``waypoints = [[t, x, y, z], ...]`` (s; m, the gripper
     point in the base frame; needs three or more joints, solved by inverse kinematics). Waypoints
     start at t = 0 and are interpolated by ``quintic_through``: at rest at both ends."""
-    import tomllib
-    from ..description.schema import MAGNITUDE, MAX_MAGNITUDE, ArmFileError, Table, _in_range, _short, clip
+    from ..description.schema import (MAGNITUDE, MAX_MAGNITUDE, ArmFileError, Table, _in_range, _short, clip,
+                                      loads_toml)
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = loads_toml(path.read_text())
     except FileNotFoundError:
         raise TrajectoryError(f"{path}: no such trajectory file: check the path") from None
     except OSError as exc:
