@@ -197,3 +197,11 @@ def test_slices_bounded_and_name_length_bounded(tmp_path):
         load_arm(_write(tmp_path, _mutate(lambda d: d.update(slices=MAX_SLICES + 1))))
     with pytest.raises(ArmFileError, match=f"at most {NAME_MAX} characters"):
         load_arm(_write(tmp_path, _mutate(lambda d: d.update(name="a" * (NAME_MAX + 1)))))
+
+
+def test_number_of_links_is_bounded(tmp_path):
+    from codegen.description.reader import MAX_LINKS
+    d = default_dict()
+    d["link"] = [dict(d["link"][1]) for _ in range(MAX_LINKS + 1)]
+    with pytest.raises(ArmFileError, match=rf"'link': expected at most {MAX_LINKS} \[\[link\]\] tables"):
+        load_arm(_write(tmp_path, d))

@@ -26,6 +26,7 @@ from .settings import Setup, read_controller, read_scenario
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
 NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
 NAME_RULE = f"a lower-case C identifier (letters, digits, _) of at most {NAME_MAX} characters, used as symbol prefix"
+MAX_LINKS = 32          # joints of an arm: the generated code grows with n^2 (mass matrix); real arms have < 10
 MAX_SLICES = 100        # drag-integral slices per link: each adds code (100 slices: ~3 s to generate puma3)
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
 DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
@@ -69,6 +70,9 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
     rows = top.tables("link")
+    if len(rows) > MAX_LINKS:
+        top.error("link", f"at most {MAX_LINKS} [[link]] tables (joints)", f"{len(rows)} tables")
+        top.check()
     tool_std = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))

@@ -27,7 +27,7 @@ import numpy as np
 
 from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
-from .reader import (IDENTIFIER_CHARS, MAX_SLICES, NAME_RULE, _check_inertia, is_identifier, read_drive,
+from .reader import (IDENTIFIER_CHARS, MAX_LINKS, MAX_SLICES, NAME_RULE, _check_inertia, is_identifier, read_drive,
                      read_fluid, read_hydro)
 from .schema import MAX_MAGNITUDE, MIN_POSITIVE, ArmFileError, Table, _short, clip, loads_toml
 from .settings import Setup, read_controller, read_scenario
@@ -344,6 +344,9 @@ def load_urdf(path, hydro=None) -> Setup:
     lock_values = {k: locks.number(k, unit="rad | m") for k in locks.data}
     try:
         moving, base, tip = _chain(robot, chain_tab, source, set(lock_values))
+        if len(moving) > MAX_LINKS:
+            raise ArmFileError(f"{source}: {len(moving)} movable joints from '{base}' to '{tip}', more than "
+                               f"{MAX_LINKS}: choose a shorter chain or lock joints ([chain] tip, [chain.lock])")
     except ArmFileError as exc:                 # reported with the errors found so far
         top.errors.append(str(exc))
         top.check()
