@@ -200,7 +200,7 @@ def _check_inertial(link, source: str, errors: list) -> None:
     where = f"link[{link.name}].inertial"
     if inertial.inertia is None:
         errors.append(f"{source}: link '{link.name}': <inertial> has no <inertia ixx=... iyy=... "
-                      "izz=... ixy=... ixz=... iyz=.../>: add it (zeros for a point mass); urdfdom refuses it too")
+                      "izz=... ixy=... ixz=... iyz=.../>: add it (zeros for a point mass); urdfdom reports it as an error too")
         return
     if not _finite_transform(inertial.origin):
         errors.append(f"{source}: field '{where}.origin': expected finite xyz and rpy of magnitude <= "
