@@ -52,13 +52,15 @@ TOML_VALUES = ["0", "-0.0", "-1", "1", "1e308", "-1e308", "1e-300", "1e200", "1e
                "1e-9", "9e-10", "9223372036854775807", "-9223372036854775808", "1" + "0" * 400, "nan", "inf",
                "-inf", '"x"', '""', '"' + "a" * 5000 + '"', "[]", "[1e308, 1e308, 0]", "[[1, 2], [3]]", "{}",
                "true", "{ a = 1 }", "[0, 0]", "[1, 2, 3, 4]", '["pid"]', '[["pid"]]', "10000000000",
-               '"../../etc/passwd"', '{ dist = "normal", mean = 0, std = 0 }', '{ dist = "uniform", low = 1, high = 0 }',
+               '"../../etc/passwd"', '{ dist = "normal", mean = 0, std = 0 }',
+               '{ dist = "uniform", low = 1, high = 0 }',
                '{ dist = "normal", mean = 1, std = 1 }', '{ dist = "choice", values = [] }', "1979-05-27",
                "[" * 3000 + "]" * 3000]
 XML_VALUES = ["", "nan", "inf", "-1", "0", "1e308", "-1e308", "1e-300", "1 1", "1 2 3 4", "1e308 1e308 0", "abc",
               "x" * 5000, "../outside.stl", "package://x/../../outside.stl", "/etc/hostname", "file:///etc/hostname",
-              "fixed", "floating", "planar", "continuous", "prismatic", "0 0 0", "m" * 300 + ".stl", "a/" * 3000 + "m.stl",
-              "package://" + "p" * 300 + "/m.stl", "tri.stl", "package://in/tri.stl", "package://x/in/../../outside.stl"]
+              "fixed", "floating", "planar", "continuous", "prismatic", "0 0 0", "m" * 300 + ".stl",
+              "a/" * 3000 + "m.stl", "package://" + "p" * 300 + "/m.stl", "tri.stl", "package://in/tri.stl",
+              "package://x/in/../../outside.stl"]
 NUMBER = re.compile(r"-?\d+(\.\d+)?([eE][-+]?\d+)?")
 
 
@@ -266,7 +268,8 @@ def _mutate_bytes(text: str, rng: random.Random, xml: bool) -> str:
     i = rng.randrange(len(text))
     op = rng.randrange(4)
     if op == 0:
-        return text[:i] + chr(rng.choice([0, 9, 10, 34, 39, 60, 62, 91, 93, 61, 0xFFFD, rng.randrange(32, 127)])) + text[i + 1:]
+        char = chr(rng.choice([0, 9, 10, 34, 39, 60, 62, 91, 93, 61, 0xFFFD, rng.randrange(32, 127)]))
+        return text[:i] + char + text[i + 1:]
     if op == 1:
         return text[:i] + text[i: i + rng.randrange(1, 64)] * rng.randrange(2, 4) + text[i:]
     if op == 2:

@@ -124,7 +124,8 @@ URDF_CASES = {
     "joint cycle": (urdf_text(link("r") + link("x") + link("a") + link("b") + link("c"),
                               joint("j0", "r", "x") + joint("j1", "a", "b") + joint("j2", "b", "c")
                               + joint("j3", "c", "a")), "the joints form a cycle"),
-    "link with two parents": (urdf_text(link("a") + link("b") + link("c"), joint("j1", "a", "b") + joint("j2", "c", "b")),
+    "link with two parents": (urdf_text(link("a") + link("b") + link("c"),
+                                        joint("j1", "a", "b") + joint("j2", "c", "b")),
                               "is the child of two joints"),
     "missing child link": (urdf_text(link("a") + link("b"), joint("j1", "a", "b") + joint("j2", "b", "zz")),
                            "its child link 'zz' is not in the URDF"),

@@ -50,7 +50,8 @@ class Shape:
         except (ValueError, OSError) as exc:
             raise FileNotFoundError(f"collision mesh {name}: {clip(str(exc), 300)}") from None
         except Exception as exc:             # trimesh's loaders raise what their parsers raise
-            raise ArmFileError(f"collision mesh {name}: cannot be read: {type(exc).__name__}: {clip(str(exc), 300)}") from None
+            raise ArmFileError(f"collision mesh {name}: cannot be read: {type(exc).__name__}: "
+                               f"{clip(str(exc), 300)}") from None
         scale = np.ones(3) if mesh.scale is None else np.broadcast_to(np.array(mesh.scale, dtype=float), (3,))
         vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=float).reshape(-1, 3) * scale
         if len(vertices) == 0 or not np.all(np.isfinite(vertices)) or np.abs(vertices).max() > MAX_MAGNITUDE:

@@ -13,8 +13,8 @@ model may divide by) also >= MIN_POSITIVE (1e-9). The model's longest products h
 inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15. Tiny values that are not
 divisors are harmless (a product underflows to 0, not to inf), so only divisors have a lower bound.
 Integers have the same bound (a 400-digit integer is a field error, not an OverflowError) unless the
-reader gives its own ``hi`` (a loop size: lower; a seed: may be higher). What the rule cannot see (a product of many large
-factors) the finite check of the generated functions catches (``export.finite``).
+reader gives its own ``hi`` (a loop size: lower; a seed: may be higher). What the rule cannot see (a
+product of many large factors) the finite check of the generated functions catches (``export.finite``).
 """
 from __future__ import annotations
 

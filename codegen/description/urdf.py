@@ -93,8 +93,8 @@ def _resolver(urdf_path: Path):
     def resolve(name: str) -> str:
         if not name.startswith("package://"):
             if "://" in name or Path(name).is_absolute():
-                raise ArmFileError(f"mesh '{clip(name, 200)}': an absolute path or URL is not followed; give it relative "
-                                   "to the URDF or as package://PACKAGE/path")
+                raise ArmFileError(f"mesh '{clip(name, 200)}': an absolute path or URL is not followed; give it "
+                                   "relative to the URDF or as package://PACKAGE/path")
             return inside(urdf_path.parent / name, package_root(urdf_path), name)
         package, _, rest = name[len("package://"):].partition("/")
         for folder in urdf_path.resolve().parents:
@@ -200,7 +200,8 @@ def _check_inertial(link, source: str, errors: list) -> None:
     where = f"link[{link.name}].inertial"
     if inertial.inertia is None:
         errors.append(f"{source}: link '{link.name}': <inertial> has no <inertia ixx=... iyy=... "
-                      "izz=... ixy=... ixz=... iyz=.../>: add it (zeros for a point mass); urdfdom reports it as an error too")
+                      "izz=... ixy=... ixz=... iyz=.../>: add it (zeros for a point mass); urdfdom reports it as an "
+                      "error too")
         return
     if not _finite_transform(inertial.origin):
         errors.append(f"{source}: field '{where}.origin': expected finite xyz and rpy of magnitude <= "
@@ -224,7 +225,8 @@ def _check_geometry(collision, where: str, source: str, errors: list) -> None:
         shape = getattr(g, kind, None)
         if shape is not None and not _bounded(values(shape), size, MIN_POSITIVE):
             errors.append(f"{source}: {where} <{kind}>: expected {size} size{'s' if size > 1 else ''} in "
-                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] m, got {clip(str(np.asarray(values(shape)).tolist()), 200)}")
+                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}] m, got "
+                          f"{clip(str(np.asarray(values(shape)).tolist()), 200)}")
             return
     if g.mesh is not None:
         if not g.mesh.filename:
@@ -232,8 +234,9 @@ def _check_geometry(collision, where: str, source: str, errors: list) -> None:
                           "primitive shape")
         elif g.mesh.scale is not None and not (_bounded(np.abs(g.mesh.scale), None, MIN_POSITIVE)   # < 0: mirrored
                                                 and np.asarray(g.mesh.scale).size in (1, 3)):
+            scale = clip(str(np.asarray(g.mesh.scale).tolist()), 200)
             errors.append(f"{source}: {where} <mesh scale>: expected 1 or 3 numbers of magnitude in "
-                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}], got {clip(str(np.asarray(g.mesh.scale).tolist()), 200)}")
+                          f"[{MIN_POSITIVE:g}, {MAX_MAGNITUDE:g}], got {scale}")
     elif all(getattr(g, k, None) is None for k in sizes):
         errors.append(f"{source}: {where}: <geometry> has no shape: give a box, cylinder, sphere or mesh")
 
