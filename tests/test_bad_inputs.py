@@ -230,3 +230,12 @@ def test_toml_nested_too_deeply_is_a_message_in_every_toml_loader(tmp_path, caps
     refused(["generate", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
     refused(["generate", str(urdf), "--hydro", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
     refused(["run", "--trajectory", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
+
+
+def test_mesh_that_is_a_fifo_is_refused_without_blocking(tmp_path, capsys):
+    import os
+    os.mkfifo(tmp_path / "fifo.stl")
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(two_links(geometry=mesh("fifo.stl")))
+    out = tmp_path / "out"
+    refused(["generate", str(urdf), "--out", str(out)], capsys, out, "not a regular file")

@@ -77,10 +77,12 @@ class Shape:
 def check_mesh_file(path: Path, name: str) -> None:
     """Refuse, before reading it, a mesh that is missing, empty, too large, or (binary STL) whose header
     claims more triangles than the limit or than the file holds."""
-    if not path.is_file():
+    if not path.exists():
         return                               # trimesh's FileNotFoundError names it, with the install hint
-    size = path.stat().st_size
     fix = "simplify the mesh or give the link's cylinder in the sidecar ([link.NAME] radius, length, axis)"
+    if not path.is_file():                   # a folder, a FIFO or a device would block or fail in trimesh
+        raise ArmFileError(f"collision mesh {name}: not a regular file: {fix}")
+    size = path.stat().st_size
     if size == 0:
         raise ArmFileError(f"collision mesh {name}: the file is empty: {fix}")
     if size > MESH_MAX_BYTES:
