@@ -26,8 +26,9 @@ from .settings import Setup, read_controller, read_scenario
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
 NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
 NAME_RULE = f"a lower-case C identifier (letters, digits, _) of at most {NAME_MAX} characters, used as symbol prefix"
+RE_THRESHOLD_MAX = 1e12  # Reynolds number: beyond any flow of an arm (linear drag everywhere); the finite check guards
 MAX_LINKS = 32          # joints of an arm: the generated code grows with n^2 (mass matrix); real arms have < 10
-MAX_SLICES = 100        # drag-integral slices per link: each adds code (100 slices: ~3 s to generate puma3)
+MAX_SLICES = 1000       # drag-integral slices per link: code grows with it (1000: puma3 generates in ~30 s)
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
 DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
                    k_v="N m s/rad", M_fr="N m")
@@ -101,7 +102,7 @@ def read_fluid(t: Table) -> Fluid | None:
     medium = t.string("medium", "water", choices=("water", "none"))
     density = t.number("density", 998.0, lo=0.0, unit="kg/m^3")
     viscosity = t.number("viscosity", 1.0e-3, lo=0.0, lo_open=True, unit="Pa s")
-    threshold = t.number("re_threshold", 1.0e3, lo=0.0, lo_open=True)
+    threshold = t.number("re_threshold", 1.0e3, lo=0.0, lo_open=True, hi=RE_THRESHOLD_MAX)
     re_length = t.string("re_length", "diameter", choices=("diameter", "radius"))
     model = t.string("added_mass_model", "paper", choices=ADDED_MASS_MODELS)
     t.done()

@@ -7,14 +7,16 @@ its message and reading goes on with a harmless placeholder, so that ``check()``
 error of a file at once. A missing key names a misspelt one found next to it.
 
 Magnitudes (one rule for every number a user gives, in SI units): finite, and |x| <= MAX_MAGNITUDE
-(1e6); a quantity with a positive lower bound (a length, radius, period, time constant: anything the
-model may divide by) also >= MIN_POSITIVE (1e-9). The model's longest products have six factors
-(added inertia rho r^2 l^3, drag rho cd r l^3 qd^2): six factors of at most 1e6 stay below 1e36,
-inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15. Tiny values that are not
-divisors are harmless (a product underflows to 0, not to inf), so only divisors have a lower bound.
-Integers have the same bound (a 400-digit integer is a field error, not an OverflowError) unless the
-reader gives its own ``hi`` (a loop size: lower; a seed: may be higher). What the rule cannot see (a
-product of many large factors) the finite check of the generated functions catches (``export.finite``).
+(1e6, or a field's own larger upper bound: a dimensionless switch such as the Reynolds threshold,
+where 1e12 means "linear drag everywhere"); a quantity with a positive lower bound (a length, radius,
+period, time constant: anything the model may divide by) also >= MIN_POSITIVE (1e-9). The model's
+longest products have six factors (added inertia rho r^2 l^3, drag rho cd r l^3 qd^2): six factors of
+at most 1e6 stay below 1e36, inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15.
+Tiny values that are not divisors are harmless (a product underflows to 0, not to inf), so only
+divisors have a lower bound. Integers have the same bound (a 400-digit integer is a field error, not
+an OverflowError) unless the reader gives its own ``hi`` (a loop size: lower; a seed: may be higher).
+What the rule cannot see (a product of many large factors) the finite check of the generated
+functions catches (``export.finite``).
 """
 from __future__ import annotations
 
@@ -100,7 +102,7 @@ class Table:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return self.error(key, f"a number{bounds}", value, placeholder)
         given = key in self.data                      # a default (possibly derived) has no magnitude bound
-        if not (_in_range(value) if given else math.isfinite(value)):
+        if not (_in_range(value, hi) if given else math.isfinite(value)):
             return self.error(key, f"a number{bounds} ({MAGNITUDE})", value, placeholder)
         value = float(value)
         if lo_eff is not None and (value < lo_eff or (lo_open and lo_eff == lo and value == lo)):
@@ -226,9 +228,11 @@ def _is_num(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and _in_range(x)
 
 
-def _in_range(x) -> bool:
-    """Finite and |x| <= MAX_MAGNITUDE; compared before float() so a huge int cannot overflow."""
-    return abs(x) <= MAX_MAGNITUDE if isinstance(x, int) else math.isfinite(x) and abs(x) <= MAX_MAGNITUDE
+def _in_range(x, hi=None) -> bool:
+    """Finite and |x| <= MAX_MAGNITUDE (or a field's own larger ``hi``); compared before float() so a
+    huge int cannot overflow."""
+    limit = MAX_MAGNITUDE if hi is None else max(MAX_MAGNITUDE, abs(hi))
+    return abs(x) <= limit if isinstance(x, int) else math.isfinite(x) and abs(x) <= limit
 
 
 def _short(value, limit: int = 80) -> str:
