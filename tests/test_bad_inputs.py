@@ -239,3 +239,12 @@ def test_mesh_that_is_a_fifo_is_refused_without_blocking(tmp_path, capsys):
     urdf.write_text(two_links(geometry=mesh("fifo.stl")))
     out = tmp_path / "out"
     refused(["generate", str(urdf), "--out", str(out)], capsys, out, "not a regular file")
+
+
+def test_long_link_name_is_named_once_not_repeated_in_every_message(tmp_path, capsys):
+    """The long fuzz run's one URDF finding: a 5000-character link name was repeated in the next message."""
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(two_links('<inertial><mass value="-1"/></inertial>').replace('"b"', '"' + "x" * 5000 + '"'))
+    out = tmp_path / "out"
+    err = refused(["generate", str(urdf), "--out", str(out)], capsys, out, "a link name of 5000 characters")
+    assert max(len(line) for line in err.splitlines()) < 500, err

@@ -132,6 +132,7 @@ def _check_urdf(robot, source: str) -> None:
     errors: list[str] = []
     top = Table({}, "", source, errors)
     _check_tree(robot, source, errors)
+    top.check()                                       # structure first: the messages below name links
     for link in robot.links:
         _check_inertial(link, source, errors)
         for k, c in enumerate(link.collisions):
