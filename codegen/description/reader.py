@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -22,10 +21,15 @@ import numpy as np
 from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
 from .parameters import read_runtime
-from .schema import REQUIRED, ArmFileError, Table, duplicate_key
+from .schema import REQUIRED, ArmFileError, Table, duplicate_key, loads_toml
 from .settings import Setup, read_controller, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
+NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
+NAME_RULE = f"a lower-case C identifier (letters, digits, _) of at most {NAME_MAX} characters, used as symbol prefix"
+RE_THRESHOLD_MAX = 1e12  # Reynolds number: beyond any flow of an arm (linear drag everywhere); the finite check guards
+MAX_LINKS = 32          # joints of an arm: the generated code grows with n^2 (mass matrix); real arms have < 10
+MAX_SLICES = 1000       # drag-integral slices per link: code grows with it (1000: puma3 generates in ~30 s)
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
 DRIVE_UNITS = dict(J="kg m^2", R="Ohm", L="H", k_g="V/V", i_p="-", k_w="V s/rad", k_m="N m/A",
                    k_v="N m s/rad", M_fr="N m")
@@ -36,14 +40,16 @@ def read_arm_file(path) -> Setup:
     path = Path(path)
     try:
         raw = path.read_bytes()
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = loads_toml(raw.decode("utf-8"))
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such arm file: check the path") from None
     except IsADirectoryError:
         raise ArmFileError(f"{path}: is a folder, not an arm file") from None
     except UnicodeDecodeError as exc:
         raise ArmFileError(f"{path}: not UTF-8 text: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except OSError as exc:
+        raise ArmFileError(f"{path}: cannot read the arm file: {exc.strerror}") from None
+    except ValueError as exc:             # TOMLDecodeError, or an integer of more than 4300 digits
         twice = duplicate_key(raw.decode("utf-8", "replace"))
         raise ArmFileError(f"{path}: {twice}" if twice else f"{path}: not valid TOML: {exc}") from None
     setup = setup_from_dict(data, str(path))
@@ -57,15 +63,18 @@ def arm_from_dict(data: dict, source: str = "<dict>") -> Arm:
 def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     top = Table(data, "", source)
     name = top.string("name")
-    if not name or name[0].isdigit() or not set(name) <= IDENTIFIER_CHARS:
-        name = top.error("name", "a lower-case C identifier (letters, digits, _), used as symbol prefix", name, "arm")
+    if not is_identifier(name):
+        name = top.error("name", NAME_RULE, name, "arm")
     convention = top.string("convention", choices=("modified", "standard"))
     gravity = top.vector("gravity", (0.0, 0.0, -9.81))
-    slices = top.integer("slices", 10, lo=1)
+    slices = top.integer("slices", 10, lo=1, hi=MAX_SLICES)
     drag_method = top.string("drag_method", "closed_form", choices=DRAG_METHODS)
     fluid = read_fluid(top.table("fluid", {}))
     drive_tab = top.table("drive", {}).data
     rows = top.tables("link")
+    if len(rows) > MAX_LINKS:
+        top.error("link", f"at most {MAX_LINKS} [[link]] tables (joints)", f"{len(rows)} tables")
+        top.check()
     tool_std = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))
@@ -85,13 +94,17 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     return Setup(arm, replace(controller, runtime=controller_runtime), scenario)
 
 
+def is_identifier(name: str) -> bool:
+    return 0 < len(name) <= NAME_MAX and not name[0].isdigit() and set(name) <= IDENTIFIER_CHARS
+
+
 # -- sections -------------------------------------------------------------------------------
 
 def read_fluid(t: Table) -> Fluid | None:
     medium = t.string("medium", "water", choices=("water", "none"))
     density = t.number("density", 998.0, lo=0.0, unit="kg/m^3")
     viscosity = t.number("viscosity", 1.0e-3, lo=0.0, lo_open=True, unit="Pa s")
-    threshold = t.number("re_threshold", 1.0e3, lo=0.0, lo_open=True)
+    threshold = t.number("re_threshold", 1.0e3, lo=0.0, lo_open=True, hi=RE_THRESHOLD_MAX)
     re_length = t.string("re_length", "diameter", choices=("diameter", "radius"))
     model = t.string("added_mass_model", "paper", choices=ADDED_MASS_MODELS)
     t.done()

@@ -5,18 +5,34 @@ what was found, and `Table.done()` refuses keys nobody asked for (a typo in a fi
 silently fall back to a default). Errors are collected, not raised one by one: a bad field records
 its message and reading goes on with a harmless placeholder, so that ``check()`` reports every
 error of a file at once. A missing key names a misspelt one found next to it.
+
+Magnitudes (one rule for every number a user gives, in SI units): finite, and |x| <= MAX_MAGNITUDE
+(1e6, or a field's own larger upper bound: a dimensionless switch such as the Reynolds threshold,
+where 1e12 means "linear drag everywhere"); a quantity with a positive lower bound (a length, radius,
+period, time constant: anything the model may divide by) also >= MIN_POSITIVE (1e-9). The model's
+longest products have six factors (added inertia rho r^2 l^3, drag rho cd r l^3 qd^2): six factors of
+at most 1e6 stay below 1e36, inside float's 3.4e38, and a quotient by at least 1e-9 stays below 1e15.
+Tiny values that are not divisors are harmless (a product underflows to 0, not to inf), so only
+divisors have a lower bound. Integers have the same bound (a 400-digit integer is a field error, not
+an OverflowError) unless the reader gives its own ``hi`` (a loop size: lower; a seed: may be higher).
+What the rule cannot see (a product of many large factors) the finite check of the generated
+functions catches (``export.finite``).
 """
 from __future__ import annotations
 
 import difflib
 import math
 import re
+import tomllib
 
 import numpy as np
 
 from .model import freeze
 
 REQUIRED = object()
+MAX_MAGNITUDE = 1e6        # SI units: |x| of every number from a user
+MIN_POSITIVE = 1e-9        # SI units: the smallest value of a quantity bounded below by 0 (a divisor)
+MAGNITUDE = f"finite, magnitude <= {MAX_MAGNITUDE:g}"
 
 
 class ArmFileError(ValueError):
@@ -44,7 +60,7 @@ class Table:
         return f"{self.path}.{key}" if self.path else key
 
     def fail(self, key: str, expected: str, got=None) -> ArmFileError:
-        got_txt = "" if got is None else f", got {got!r} ({_kind(got)})"
+        got_txt = "" if got is None else f", got {_short(got)} ({_kind(got)})"
         return ArmFileError(f"{self.source}: field '{self.field(key)}': expected {expected}{got_txt}")
 
     def error(self, key: str, expected: str, got=None, placeholder=None):
@@ -76,7 +92,8 @@ class Table:
         return self.data[key]
 
     def number(self, key, default=REQUIRED, *, lo=None, lo_open=False, hi=None, unit=""):
-        bounds = _bounds_text(lo, lo_open, hi, unit)
+        lo_eff = MIN_POSITIVE if lo == 0.0 and lo_open else lo      # a divisor: at least MIN_POSITIVE
+        bounds = _bounds_text(lo, lo_open, hi, unit, lo_eff)
         placeholder = (lo + 1.0 if lo is not None else 1.0) if hi is None else hi
         try:
             value = self.raw(key, default)
@@ -84,25 +101,28 @@ class Table:
             return placeholder
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return self.error(key, f"a number{bounds}", value, placeholder)
+        given = key in self.data                      # a default (possibly derived) has no magnitude bound
+        if not (_in_range(value, hi) if given else math.isfinite(value)):
+            return self.error(key, f"a number{bounds} ({MAGNITUDE})", value, placeholder)
         value = float(value)
-        if not math.isfinite(value):
-            return self.error(key, f"a finite number{bounds}", value, placeholder)
-        if lo is not None and (value < lo or (lo_open and value == lo)):
+        if lo_eff is not None and (value < lo_eff or (lo_open and lo_eff == lo and value == lo)):
             return self.error(key, f"a number{bounds}", value, placeholder)
         if hi is not None and value > hi:
             return self.error(key, f"a number{bounds}", value, placeholder)
         return value
 
-    def integer(self, key, default=REQUIRED, *, lo=None):
+    def integer(self, key, default=REQUIRED, *, lo=None, hi=None):
+        bounds = " and ".join(([f">= {lo}"] if lo is not None else []) + ([f"<= {hi}"] if hi is not None else []))
+        expected = "an integer" + (f" {bounds}" if bounds else "")
         placeholder = lo if lo is not None else 1
         try:
             value = self.raw(key, default)
         except _Missing:
             return placeholder
         if isinstance(value, bool) or not isinstance(value, int):
-            return self.error(key, "an integer" + (f" >= {lo}" if lo is not None else ""), value, placeholder)
-        if lo is not None and value < lo:
-            return self.error(key, f"an integer >= {lo}", value, placeholder)
+            return self.error(key, expected, value, placeholder)
+        if (lo is not None and value < lo) or (value > hi if hi is not None else abs(value) > MAX_MAGNITUDE):
+            return self.error(key, expected if hi is not None else f"{expected} ({MAGNITUDE})", value, placeholder)
         return value
 
     def string(self, key, default=REQUIRED, *, choices=None):
@@ -125,7 +145,7 @@ class Table:
             return placeholder
         if not (isinstance(value, (list, tuple)) and len(value) == size
                 and all(_is_num(x) for x in value)):
-            return self.error(key, f"a list of {size} numbers", value, placeholder)
+            return self.error(key, f"a list of {size} numbers ({MAGNITUDE})", value, placeholder)
         return tuple(float(x) for x in value)
 
     def matrix3(self, key, default=REQUIRED, *, scalar_ok=False):
@@ -143,7 +163,8 @@ class Table:
                         for r in value)):
             return freeze(np.array(value, dtype=float))
         what = "a number, " if scalar_ok else ""
-        return self.error(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list", value, freeze(np.eye(3)))
+        return self.error(key, what + "a list of 3 numbers (diagonal) or a 3x3 nested list "
+                          f"({MAGNITUDE})", value, freeze(np.eye(3)))
 
     def table(self, key, default=REQUIRED) -> "Table":
         try:
@@ -173,6 +194,15 @@ class Table:
                                f"remove it or fix its spelling (known: {', '.join(sorted(self.used))})")
 
 
+def loads_toml(text: str) -> dict:
+    """``tomllib.loads``; arrays or tables nested too deep for its recursion are a ValueError like any
+    other bad TOML (so is an integer of more than 4300 digits)."""
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise ValueError("arrays or inline tables nested too deeply") from None
+
+
 def duplicate_key(text: str) -> str | None:
     """'key' and both line numbers of the first key given twice in one TOML table, or None."""
     seen: dict[tuple, int] = {}
@@ -195,14 +225,33 @@ def duplicate_key(text: str) -> str | None:
 
 
 def _is_num(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and _in_range(x)
 
 
+def _in_range(x, hi=None) -> bool:
+    """Finite and |x| <= MAX_MAGNITUDE (or a field's own larger ``hi``); compared before float() so a
+    huge int cannot overflow."""
+    limit = MAX_MAGNITUDE if hi is None else max(MAX_MAGNITUDE, abs(hi))
+    return abs(x) <= limit if isinstance(x, int) else math.isfinite(x) and abs(x) <= limit
 
-def _bounds_text(lo, lo_open, hi, unit) -> str:
+
+def _short(value, limit: int = 80) -> str:
+    """repr(value), cut in the middle when long: a 50 MB name or a 400-digit integer stays one short line."""
+    big = isinstance(value, int) and value.bit_length() > 3 * limit     # str() of > 4300 digits raises
+    text = f"<an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits>" if big else repr(value)
+    return clip(text, limit)
+
+
+def clip(text: str, limit: int = 80) -> str:
+    """``text`` cut in the middle when longer than ``limit`` characters (a message stays one short line)."""
+    return text if len(text) <= limit else f"{text[: limit // 2]}...({len(text)} characters)...{text[-limit // 4:]}"
+
+
+def _bounds_text(lo, lo_open, hi, unit, lo_eff=None) -> str:
     parts = []
     if lo is not None:
-        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+        least = f" (at least {lo_eff:g})" if lo_eff not in (None, lo) else ""
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}{least}")
     if hi is not None:
         parts.append(f"<= {hi:g}")
     text = (" " + " and ".join(parts)) if parts else ""
