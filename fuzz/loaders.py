@@ -201,9 +201,13 @@ class Target:
                                         'mean = 1.0, std = 0.5, low = 0.0, high = 3.0 }\n'})
 
     def _load_spec(self, files):
-        from codegen.campaign.spec import check_draws, draws, read_spec
+        from codegen.campaign.spec import draws, parameter, read_spec
         spec = read_spec(files["spec.toml"], self.setup)
-        check_draws(spec, draws(spec))       # what the CLI does before a cluster starts
+        values = draws(spec)                 # an accepted spec's draws stay inside the harness's bounds
+        for name in spec.params:
+            p, v = parameter(name), values[name]
+            if not (np.all(np.isfinite(v)) and v.min() >= p.lo and v.max() <= p.hi):
+                raise AssertionError(f"param.{name}: draws reach [{v.min()}, {v.max()}] outside [{p.lo}, {p.hi}]")
         return spec
 
     # one input

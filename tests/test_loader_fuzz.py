@@ -24,10 +24,7 @@ def fuzzer():
     return module
 
 
-@pytest.mark.parametrize("target", ["arm", "urdf", "trajectory",
-                                    pytest.param("spec", marks=pytest.mark.xfail(
-                                        reason="codegen/campaign/spec.py is fixed on another branch (issue 20's "
-                                               "spec part); this run reports what remains", strict=False))])
+@pytest.mark.parametrize("target", ["arm", "urdf", "trajectory", "spec"])
 def test_loader_fuzz_finds_nothing(target, tmp_path):
     if target == "urdf":
         pytest.importorskip("yourdfpy")

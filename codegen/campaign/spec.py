@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from statistics import NormalDist
@@ -31,7 +30,7 @@ from statistics import NormalDist
 import numpy as np
 
 from ..description import parameters as rt
-from ..description.schema import ArmFileError, Table, duplicate_key
+from ..description.schema import ArmFileError, Table, duplicate_key, loads_toml
 from ..description.settings import Setup
 from ..paths import UsageError
 from ..simulation.closed_loop import RUNS, Run
@@ -231,18 +230,18 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     path = Path(path)
     try:
         text = path.read_text()
-        data = tomllib.loads(text)
+        data = loads_toml(text)
     except FileNotFoundError:
         raise ArmFileError(f"{path}: no such campaign spec: check the path") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ArmFileError(f"{path}: cannot read the campaign spec: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:             # TOMLDecodeError, an integer of > 4300 digits, nesting too deep
         raise ArmFileError(f"{path}: not valid TOML: {duplicate_key(text) or exc}") from None
     t = Table(data, "", str(path))
     if runs is not None and runs > MAX_DRAWS:
         raise UsageError(f"--runs {runs}: at most {MAX_DRAWS} draws per campaign: split it into campaigns of "
                          f"other seeds")
-    seed = t.integer("seed", lo=0)
+    seed = t.integer("seed", lo=0, hi=2 ** 63 - 1)       # numpy's default_rng takes any such integer
     n = runs if runs is not None else t.integer("runs", lo=1)
     if runs is not None:
         t.has("runs")
