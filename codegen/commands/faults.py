@@ -10,7 +10,7 @@ from ..description.settings import Setup
 from ..progress import Progress
 from ..simulation.closed_loop import RUNS, LoopFunctions, log_columns, simulate
 from ..simulation.compare import error_stats, first_difference
-from ..simulation.faults import FAULT_CASES, FaultCase
+from ..simulation.faults import FAULT_CASES, NONE, FaultCase, bound_for
 from ..simulation.harness import prepare_loop
 
 FAULT_RUN = RUNS[3]     # the extended SACD + observers
@@ -22,6 +22,7 @@ def run_faults(setup: Setup, out: Path, cases: tuple[FaultCase, ...] = FAULT_CAS
     loop = prepare_loop(setup, Path(out), progress, trajectory=trajectory)
     fns = LoopFunctions.of(setup)
     n, table = setup.arm.n, {}
+    nominal = error_stats(loop.run_c(FAULT_RUN, "fault_none", NONE), setup.scenario.settle)["max_mm"]
     for case in cases:
         progress(f"fault case {case.name}: {case.what}")
         c_log = loop.run_c(FAULT_RUN, f"fault_{case.name}", case.faults)
@@ -29,14 +30,17 @@ def run_faults(setup: Setup, out: Path, cases: tuple[FaultCase, ...] = FAULT_CAS
         u = c_log[:, 1 + 3 * n:1 + 4 * n]
         stats = error_stats(c_log, setup.scenario.settle)
         diff = first_difference(c_log, py_log, log_columns(n), 0.0)
-        table[case.name] = {**stats, "bound_mm": case.bound_mm, "within_bound": stats["max_mm"] <= case.bound_mm,
+        bound = bound_for(case, nominal)
+        table[case.name] = {**stats, "bound_mm": bound, "within_bound": stats["max_mm"] <= bound,
                             "voltages_finite": bool(np.all(np.isfinite(u))), "max_abs_u_V": float(np.abs(u).max()),
                             "c_python_bit_identical": diff is None, "what": case.what,
                             "command": f"python -m codegen faults --only {case.name}"}
-        print(f"{'':9s}max {stats['max_mm']:7.3f} mm (bound {case.bound_mm:4.1f}) median "
+        print(f"{'':9s}max {stats['max_mm']:7.3f} mm (bound {bound:4.1f}) median "
               f"{stats['median_mm']:6.3f} mm  max|u| {table[case.name]['max_abs_u_V']:.3f} V  "
               f"C==Python {diff is None}", flush=True)
     summary = {"arm": setup.arm.name, "controller": FAULT_RUN.label, "settle_s": setup.scenario.settle,
                "cases": table, "seconds": round(progress.elapsed(), 1)}
+    if setup.derived_controller:
+        summary["derived_controller"] = setup.derived_controller
     (loop.folder / "faults.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

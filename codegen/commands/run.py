@@ -74,6 +74,8 @@ def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Pr
         s["bit_identical"] = first_difference(c, py, log_columns(n), 0.0) is None
         s["label"] = run.label
         summary["runs"][run.name] = s
+    if setup.derived_controller:
+        summary["derived_controller"] = setup.derived_controller
     plot_figure1(loop.folder / "figure1.png", c_logs, runs, setup)
     (loop.folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print_table(summary)

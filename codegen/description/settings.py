@@ -9,6 +9,9 @@ from dataclasses import dataclass, field
 from .model import Arm, Vec3
 from .schema import Table
 
+# the settings model.settings_rules derives from the arm when the file gives none
+DERIVED_KEYS = ("g_star", "tau_filter", "k_obs", "k_p", "k_i", "k_d")   # voltage_limit: none unless given
+
 
 @dataclass(frozen=True)
 class Controller:
@@ -24,6 +27,8 @@ class Controller:
     voltage_limit: float      # V, |u| clamp; math.inf for none
     load_from: str            # P*: "reference" (q_d, qd_d, qdd_d), "measured" (q, x2/i_p, qdd_d), or
                               # "table": the reference's, from a table made before the run (controller_law)
+    # the [controller] keys the file gave; the others are derived from the arm (model.settings_rules)
+    given: frozenset = field(default=frozenset(DERIVED_KEYS), compare=False)
 
 
 # where the controller's load P* comes from (model.drives.controller_step, controller_law)
@@ -63,9 +68,12 @@ class Setup:
     scenario: Scenario
     # URDF arms: link name -> the drag cylinder derived from its collision geometry (geometry.py)
     derived: dict = field(default_factory=dict, compare=False)
+    # the [controller] settings derived from the arm (model.settings_rules.derive) and how
+    derived_controller: dict = field(default_factory=dict, compare=False)
 
 
 def read_controller(t: Table) -> Controller:
+    given = frozenset(k for k in DERIVED_KEYS if t.has(k))
     c = Controller(
         control_period=t.number("control_period", 1e-4, lo=0.0, lo_open=True, unit="s"),
         k_obs=t.number("k_obs", 10.0, lo=0.0, unit="1/s"),
@@ -78,6 +86,7 @@ def read_controller(t: Table) -> Controller:
         voltage_limit=t.number("voltage_limit", math.inf, lo=0.0, lo_open=True, unit="V")
         if t.has("voltage_limit") else math.inf,
         load_from=t.string("load_from", "reference", choices=LOAD_FROM),
+        given=given,
     )
     t.done()
     if c.tau_filter < c.control_period:

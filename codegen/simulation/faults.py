@@ -60,6 +60,10 @@ def quantize(q: float, counts: int) -> float:
     return step * math.floor(q / step + 0.5)
 
 
+# mm, the built-in arm's nominal ("none") max error when the bounds below were set (docs/figures/faults.json)
+NOMINAL_MM = 1.171
+
+
 @dataclass(frozen=True)
 class FaultCase:
     name: str
@@ -84,3 +88,10 @@ FAULT_CASES = (
               "all measurements frozen (last value held) for 50 periods (5 ms) from t = 1 s"),
     FaultCase("jitter", Faults(jitter=0.5), 1.5, "each command arrives late by U(0, 0.5) control periods"),
 )
+
+
+def bound_for(case: FaultCase, nominal_mm: float) -> float:
+    """The case's bound for an arm whose nominal run's max error is ``nominal_mm``: the stated bound
+    scaled by that arm's nominal over the built-in arm's (NOMINAL_MM), never below the stated bound
+    (the built-in arm keeps its millimetres; a less precise arm is judged against itself)."""
+    return max(case.bound_mm, round(case.bound_mm * nominal_mm / NOMINAL_MM, 3))
