@@ -55,6 +55,12 @@ typedef casadi_real {{ name }}_real;
 /* Gear ratios i_p: the measured motor speed is x2 = i_p qd (rad/s at the rotor); q, qd, q_d are
  * output-shaft quantities. */
 #define {{ prefix }}_GEAR_RATIO { {{ gear_ratios }} }
+{% if limits %}
+/* Joint limits of the arm file or URDF, array initialisers (HUGE_VAL, <math.h>: none): */
+{% for l in limits %}
+#define {{ prefix }}_{{ l.name }} { {{ l.initialiser }} }   /* {{ l.unit }} */
+{% endfor %}
+{% endif %}
 
 /* Control period, s: call {{ name }}_controller_step once per period (the gains, the observer and
  * its filter are discretised for this period; regenerate for another). */

@@ -46,3 +46,51 @@ def test_the_built_in_arm_gives_every_setting_and_derives_none():
     from codegen.description.load import default_setup
     setup = default_setup()
     assert derive_for(setup) is setup, "puma3.toml gives every [controller] value: nothing may be derived"
+
+
+def test_urdf_limits_are_read_and_a_trajectory_outside_them_is_refused_by_joint_time_and_value(tmp_path, capsys):
+    from codegen.commands.cli import main
+    setup, _ = ur10(tmp_path)
+    assert setup.limits[2].upper == pytest.approx(3.14159265359) and setup.limits[0].velocity == 2.16, setup.limits
+    (tmp_path / "fast.toml").write_text('kind = "joint"\nwaypoints = [[0.0, 0, 0, 0, 0, 0, 0], '
+                                        '[0.5, 4.5, 0, 0, 0, 0, 0]]\n')
+    out = tmp_path / "out"
+    rc = main(["run", setup.arm.source, "--hydro", str(tmp_path / "hydro.toml"), "--trajectory",
+               str(tmp_path / "fast.toml"), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "joint 0 leaves its speed limits" in err and "t = " in err, err
+    assert not out.exists(), "nothing may be written when the trajectory is refused"
+
+
+@pytest.mark.parametrize("limit,fragment", [("{lower = 1.0, upper = -1.0}", "link[0].limit.lower"),
+                                            ("{velocity = -2.0}", "link[0].limit.velocity"),
+                                            ("{speed = 2.0}", "unknown field 'link[0].limit.speed'")])
+def test_limits_out_of_order_or_unknown_are_refused_by_field(limit, fragment, tmp_path, capsys):
+    from codegen.commands.cli import main
+    from codegen.paths import DEFAULT_ARM
+    text = DEFAULT_ARM.read_text().replace('joint = "revolute"\nd = 0.67183', f'joint = "revolute"\nlimit = {limit}\n'
+                                           'd = 0.67183', 1)
+    assert "limit = " in text
+    arm = tmp_path / "arm.toml"
+    arm.write_text(text)
+    out = tmp_path / "gen"
+    assert main(["generate", str(arm), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err, err
+    assert not out.exists()
+
+
+def test_limits_appear_in_the_header_only_when_given(tmp_path):
+    from codegen.description.reader import setup_from_dict
+    from codegen.export.catalog import all_exports
+    from codegen.export.render import render
+    import tomllib
+    from codegen.paths import DEFAULT_ARM
+    data = tomllib.loads(DEFAULT_ARM.read_text())
+    plain = render(setup_from_dict(data), all_exports(setup_from_dict(data)))["puma3.h"]
+    data["link"][1]["limit"] = {"lower": -2.0, "upper": 2.0, "velocity": 3.0}
+    limited = setup_from_dict(data)
+    header = render(limited, all_exports(limited))["puma3.h"]
+    assert "PUMA3_Q_LOWER" not in plain
+    assert "#define PUMA3_Q_LOWER { -HUGE_VAL, -2.0, -HUGE_VAL }" in header
+    assert "#define PUMA3_QD_LIMIT { HUGE_VAL, 3.0, HUGE_VAL }" in header

@@ -25,10 +25,11 @@ DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive obser
 EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
 
 
-def load(path: str | None, hydro: str | None = None, trajectory: str | None = None):
+def load(path: str | None, hydro: str | None = None, trajectory: str | None = None, limits: bool = False):
     """The arm file's (or URDF's) Setup with the controller settings it does not give derived along
     ``trajectory`` (model.settings_rules); the built-in arm's known triangle-inequality warnings are
-    silenced. Cylinders derived from a URDF's collision geometry and derived settings are printed."""
+    silenced. Cylinders derived from a URDF's collision geometry and derived settings are printed.
+    ``limits``: refuse a trajectory outside the joint limits (run, faults, report)."""
     from ..model.settings_rules import derive_for, describe
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -39,7 +40,7 @@ def load(path: str | None, hydro: str | None = None, trajectory: str | None = No
     for link, c in setup.derived.items():
         print(f"derived cylinder of {link}: r = {c['radius']:.4f} m, l = {c['length']:.4f} m, origin "
               f"{tuple(round(x, 4) for x in c['origin'])}, axis {tuple(round(x, 4) for x in c['axis'])} ({c['how']})")
-    setup = derive_for(setup, trajectory)
+    setup = derive_for(setup, trajectory, limits)
     if setup.derived_controller:
         print(describe(setup.derived_controller))
     return setup
@@ -81,7 +82,7 @@ def _cmd_generate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .run import main_job, replay
-    setup = load(args.arm_file, args.hydro, args.trajectory)
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
     if (args.replay is None) != (args.index is None):
         raise UsageError("--replay and --index go together: --replay OUT/campaign.parquet --index RUN")
     if args.replay is not None:
@@ -101,7 +102,8 @@ def _cmd_faults(args) -> int:
         raise UsageError(f"--only {args.only}: unknown fault case; choose one of {', '.join(names)}")
     cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
     out = _out_dir(args.out)
-    summary = run_faults(load(args.arm_file, args.hydro, args.trajectory), out, cases, trajectory=args.trajectory)
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    summary = run_faults(setup, out, cases, trajectory=args.trajectory)
     bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
     print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
     return 1 if bad else 0
@@ -125,7 +127,8 @@ def _cmd_campaign(args) -> int:
 def _cmd_report(args) -> int:
     from .report import embedded_report, print_report
     out = _out_file(args.out, "embedded.json")
-    print_report(embedded_report(load(args.arm_file, args.hydro, args.trajectory), out, args.vectors, not args.no_analysis,
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    print_report(embedded_report(setup, out, args.vectors, not args.no_analysis,
                                  trajectory=args.trajectory))
     print(f"wrote {out}")
     return 0

@@ -22,7 +22,7 @@ import numpy as np
 from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
 from .schema import REQUIRED, ArmFileError, Table, duplicate_key
-from .settings import Setup, read_controller, read_scenario
+from .settings import Setup, limits_of, read_controller, read_limit, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
 PAPER_DRIVE = dict(J=1e-4, R=0.2, L=0.002, k_g=35.0, i_p=100.0, k_w=0.02, k_m=0.02, k_v=0.005, M_fr=0.06)
@@ -73,6 +73,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     dh = [_dh(t) for t in rows]
     frames = standard_to_modified(dh) if convention == "standard" else [np.eye(4)] * len(dh)
     links = []
+    limits = [read_limit(tab.table("limit")) if tab.has("limit") else None for tab in rows]
     for i, (tab, row) in enumerate(zip(rows, dh)):
         alpha, a = modified_offsets(dh, i, convention)
         links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab))
@@ -80,7 +81,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     top.check()                                   # every error of the file at once
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
     arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest, drag_method)
-    return Setup(arm, controller, scenario)
+    return Setup(arm, controller, scenario, limits=limits_of(limits))
 
 
 # -- sections -------------------------------------------------------------------------------

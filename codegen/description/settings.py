@@ -61,6 +61,29 @@ class Scenario:
 
 
 @dataclass(frozen=True)
+class JointLimit:
+    """One joint's limits (optional in the arm file, from the URDF's <limit>); inf: none."""
+    lower: float = -math.inf     # rad | m
+    upper: float = math.inf      # rad | m
+    velocity: float = math.inf   # rad/s | m/s, |qd| <= velocity
+    effort: float = math.inf     # N m | N, |tau| <= effort
+
+
+def read_limit(t: Table, base: JointLimit = JointLimit()) -> JointLimit:
+    """A ``limit = {lower, upper, velocity, effort}`` table over ``base`` (the URDF's); lower <= upper."""
+    def number(key, unit, positive=False):
+        if not t.has(key):
+            return getattr(base, key)
+        return t.number(key, lo=0.0 if positive else None, lo_open=positive, unit=unit)
+    lim = JointLimit(lower=number("lower", "rad | m"), upper=number("upper", "rad | m"),
+                     velocity=number("velocity", "rad/s | m/s", True), effort=number("effort", "N m | N", True))
+    t.done()
+    if lim.lower > lim.upper:
+        t.error("lower", f"a lower limit <= upper ({lim.upper:g}): swap them", lim.lower)
+    return lim
+
+
+@dataclass(frozen=True)
 class Setup:
     """What one arm file describes: the arm, its controller settings, its reference scenario."""
     arm: Arm
@@ -70,6 +93,15 @@ class Setup:
     derived: dict = field(default_factory=dict, compare=False)
     # the [controller] settings derived from the arm (model.settings_rules.derive) and how
     derived_controller: dict = field(default_factory=dict, compare=False)
+    # per joint JointLimit (inf where none), or () when the file and the URDF give none
+    limits: tuple = ()
+
+
+def limits_of(links_limits: list) -> tuple:
+    """Setup.limits from a per-joint list of JointLimit | None: () when none is given."""
+    if all(lim is None for lim in links_limits):
+        return ()
+    return tuple(lim or JointLimit() for lim in links_limits)
 
 
 def read_controller(t: Table) -> Controller:
@@ -117,3 +149,18 @@ def read_scenario(t: Table) -> Scenario:
     )
     t.done()
     return s
+
+
+def check_limits(setup: Setup, ref, where: str) -> None:
+    """Refuse a reference that leaves a joint's position or speed limits (TrajectoryError naming the
+    joint, the time and the value)."""
+    from ..simulation.trajectory import TrajectoryError
+    for i, lim in enumerate(setup.limits):
+        for values, lo, hi, what in ((ref.q[:, i], lim.lower, lim.upper, "position"),
+                                     (ref.qd[:, i], -lim.velocity, lim.velocity, "speed")):
+            out = (values < lo) | (values > hi)
+            if out.any():
+                k = int(out.argmax())
+                raise TrajectoryError(f"{where}: joint {i} leaves its {what} limits [{lo:g}, {hi:g}] at t = "
+                                      f"{ref.t[k]:g} s ({values[k]:.6g}): keep the waypoints inside the limits or "
+                                      "slow the trajectory down")

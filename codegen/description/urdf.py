@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,7 +30,7 @@ from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
 from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
 from .schema import ArmFileError, Table
-from .settings import Setup, read_controller, read_scenario
+from .settings import JointLimit, Setup, limits_of, read_controller, read_limit, read_scenario
 
 MOVABLE = ("revolute", "continuous", "prismatic")
 
@@ -221,7 +222,7 @@ def load_urdf(path, hydro=None) -> Setup:
         raise ArmFileError(f"{path}: {exc}: install the robot's mesh package, or give the cylinders of the links "
                            "in the sidecar ([link.NAME] radius, length, axis)") from None
     _check_link_tables(link_tables, robot, moving, reduced.owner)
-    links, derived = [], {}
+    links, derived, limits = [], {}, []
     for i, (joint, body, shapes) in enumerate(reduced):
         t = link_tables.table(joint.child, {})
         cylinder = None
@@ -236,6 +237,8 @@ def load_urdf(path, hydro=None) -> Setup:
                                  f"(derived from the collision geometry); given only {', '.join(given)}")
                     cylinder = {"radius": 1.0, "length": 1.0, "axis": (0.0, 0.0, 1.0)}   # placeholder
         hydro_ = read_hydro(t, fluid, drive_tab, tuple(body.com), cylinder)
+        urdf_limit = _urdf_limit(joint)
+        limits.append(read_limit(t.table("limit"), urdf_limit or JointLimit()) if t.has("limit") else urdf_limit)
         t.done()
         placement = reduced.placements[i]
         axis = _unit_axis(joint, source)
@@ -246,7 +249,21 @@ def load_urdf(path, hydro=None) -> Setup:
     tool = tuple(float(x) for x in (reduced.tip_transform @ np.array([*tool_tip, 1.0]))[:3])
     digest = hashlib.sha256(path.read_bytes() + raw).hexdigest()
     arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest, drag_method)
-    return replace(Setup(arm, controller, scenario), derived=derived)
+    return replace(Setup(arm, controller, scenario, limits=limits_of(limits)), derived=derived)
+
+
+def _urdf_limit(joint) -> JointLimit | None:
+    """The joint's <limit> (continuous joints: no position limits; 0 means none in a URDF)."""
+    lim = joint.limit
+    if lim is None:
+        return None
+
+    def given(v, default):
+        return default if v is None else float(v)
+    bounded = joint.type != "continuous" and not (lim.lower in (None, 0.0) and lim.upper in (None, 0.0))
+    return JointLimit(lower=given(lim.lower, -math.inf) if bounded else -math.inf,
+                      upper=given(lim.upper, math.inf) if bounded else math.inf,
+                      velocity=given(lim.velocity, math.inf) or math.inf, effort=given(lim.effort, math.inf) or math.inf)
 
 
 class _Reduced(list):

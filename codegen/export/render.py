@@ -10,6 +10,8 @@ The templates (``templates/*.in.*``) hold no logic beyond loops over what ``rend
 """
 from __future__ import annotations
 
+import math
+
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -111,6 +113,19 @@ def _header_context(setup: Setup) -> dict:
                 arm_sha256=arm.sha256)
 
 
+def _limits_view(setup: Setup, real: str) -> list[dict]:
+    """The joint-limit macros (only when the arm gives limits): name -> initialiser, HUGE_VAL for none."""
+    if not setup.limits:
+        return []
+
+    def literal(v):
+        return c_literal(v, real) if math.isfinite(v) else ("-HUGE_VAL" if v < 0 else "HUGE_VAL")
+    fields = (("Q_LOWER", "lower", "rad | m"), ("Q_UPPER", "upper", "rad | m"), ("QD_LIMIT", "velocity", "rad/s | m/s"),
+              ("EFFORT_LIMIT", "effort", "N m | N"))
+    return [dict(name=name, unit=unit, initialiser=", ".join(literal(getattr(lim, key)) for lim in setup.limits))
+            for name, key, unit in fields]
+
+
 def _comment(text: str) -> str:
     """Text that cannot close or open a Structured Text comment."""
     return text.replace("(*", "( *").replace("*)", "* )")
@@ -160,6 +175,7 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
                    warning_flags=" ".join(f for f in STRICT_C_FLAGS[1:] if f != "-Werror"),
                    regenerate=regenerate_command(setup, "c", precision),
                    gear_ratios=", ".join(c_literal(link.drive.i_p, real) for link in arm.links),
+                   limits=_limits_view(setup, real),
                    functions=[_function_view(e, real) for e in exports])
     # batched functions (campaigns, simulation only) in their own file and library target, built
     # on request: the controller's library and every harness build compile NAME.c alone
