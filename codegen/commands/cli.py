@@ -124,6 +124,26 @@ def _cmd_campaign(args) -> int:
     return 0 if summary["runs"] else 1
 
 
+def _quantile(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1], got {text!r}") from None
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] (0.95: p95), got {value}")
+    return value
+
+
+def _cmd_tune(args) -> int:
+    from .tune import run_tune
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers and --scheduler: give one (--workers sizes a LocalCluster; a cluster at "
+                         "--scheduler has its own workers)")
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    run_tune(setup, args, _out_dir(args.out))
+    return 0
+
+
 def _cmd_report(args) -> int:
     from .report import embedded_report, print_report
     out = _out_file(args.out, "embedded.json")
@@ -155,6 +175,7 @@ def _cmd_publish(args) -> int:
 
 
 def parser(prog: str | None = None) -> argparse.ArgumentParser:
+    from ..simulation.closed_loop import RUNS
     from ..simulation.faults import FAULT_CASES
     p = argparse.ArgumentParser(prog=prog, description=DESCRIPTION, epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__} (uwcodegen)")
@@ -212,6 +233,23 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     c.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT) instead "
                    "of a local cluster; OUT must be on a folder its workers can read")
     c.set_defaults(func=_cmd_campaign)
+    t = command("tune", "tune the controller settings of one mode on a campaign of draws (Optuna TPE on Dask)",
+                "results/tune", "output folder (default: results/tune): tuned.toml, trials.parquet, tuning.json, "
+                "objective.png, tuning.db (resume)")
+    t.add_argument("--trajectory", required=True, help=trajectory_help)
+    t.add_argument("--spec", help="campaign spec of the draws (TOML, as for 'campaign'); default: a built-in spec "
+                   "(fluid scale, friction step, payload, noise, encoder, jitter; 50 draws)")
+    t.add_argument("--trials", type=_positive_int, default=200, help="Optuna trials (default 200)")
+    t.add_argument("--runs", type=_positive_int, help="draws per trial (default: the spec's)")
+    t.add_argument("--held-out-runs", type=_positive_int, help="held-out draws (default: as many as training)")
+    t.add_argument("--mode", default="extended_observer", choices=[r.name for r in RUNS],
+                   help="the controller mode tuned (default extended_observer)")
+    t.add_argument("--quantile", type=_quantile, default=0.95, help="objective: this quantile of the draws' max "
+                   "gripper error (default 0.95; 1: the worst)")
+    t.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    t.add_argument("--workers", type=_positive_int, help="worker processes of the local Dask cluster")
+    t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
+    t.set_defaults(func=_cmd_tune)
     u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 7 min)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
     u.set_defaults(func=_cmd_publish)

@@ -29,6 +29,7 @@ class Controller:
                               # "table": the reference's, from a table made before the run (controller_law)
     # the [controller] keys the file gave; the others are derived from the arm (model.settings_rules)
     given: frozenset = field(default=frozenset(DERIVED_KEYS), compare=False)
+    runtime: tuple[str, ...] = ()   # controller.* entries of the runtime parameter vector p
 
 
 # where the controller's load P* comes from (model.drives.controller_step, controller_law)
@@ -95,6 +96,8 @@ class Setup:
     derived_controller: dict = field(default_factory=dict, compare=False)
     # per joint JointLimit (inf where none), or () when the file and the URDF give none
     limits: tuple = ()
+    # entries of the plant's own runtime vector (its true coefficients); None: the arm's entries
+    plant_runtime: tuple[str, ...] | None = None
 
 
 def limits_of(links_limits: list) -> tuple:

@@ -28,6 +28,7 @@ import numpy as np
 
 from .geometry import Shape, enclosing_cylinder
 from .model import DRAG_METHODS, Arm, Link, freeze, rotation_about
+from .parameters import read_runtime
 from .reader import IDENTIFIER_CHARS, read_drive, read_fluid, read_hydro
 from .schema import ArmFileError, Table
 from .settings import JointLimit, Setup, limits_of, read_controller, read_limit, read_scenario
@@ -215,6 +216,7 @@ def load_urdf(path, hydro=None) -> Setup:
     tool_tip = top.vector("tool", (0.0, 0.0, 0.0))
     controller = read_controller(top.table("controller", {}))
     scenario = read_scenario(top.table("scenario", {}))
+    runtime, controller_runtime = read_runtime(top.table("parameters", {}), len(moving), fluid)
     top.done()
     try:
         reduced = _reduce(robot, moving, base, tip, lock_values, source, _resolver(path))
@@ -248,8 +250,9 @@ def load_urdf(path, hydro=None) -> Setup:
     top.check()
     tool = tuple(float(x) for x in (reduced.tip_transform @ np.array([*tool_tip, 1.0]))[:3])
     digest = hashlib.sha256(path.read_bytes() + raw).hexdigest()
-    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest, drag_method)
-    return replace(Setup(arm, controller, scenario, limits=limits_of(limits)), derived=derived)
+    arm = Arm(name, tuple(links), gravity, slices, tool, fluid, str(path), digest, drag_method, runtime)
+    setup = Setup(arm, replace(controller, runtime=controller_runtime), scenario, limits=limits_of(limits))
+    return replace(setup, derived=derived)
 
 
 def _urdf_limit(joint) -> JointLimit | None:
@@ -263,7 +266,8 @@ def _urdf_limit(joint) -> JointLimit | None:
     bounded = joint.type != "continuous" and not (lim.lower in (None, 0.0) and lim.upper in (None, 0.0))
     return JointLimit(lower=given(lim.lower, -math.inf) if bounded else -math.inf,
                       upper=given(lim.upper, math.inf) if bounded else math.inf,
-                      velocity=given(lim.velocity, math.inf) or math.inf, effort=given(lim.effort, math.inf) or math.inf)
+                      velocity=given(lim.velocity, math.inf) or math.inf,
+                      effort=given(lim.effort, math.inf) or math.inf)
 
 
 class _Reduced(list):
