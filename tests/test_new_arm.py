@@ -94,3 +94,21 @@ def test_limits_appear_in_the_header_only_when_given(tmp_path):
     assert "PUMA3_Q_LOWER" not in plain
     assert "#define PUMA3_Q_LOWER { -HUGE_VAL, -2.0, -HUGE_VAL }" in header
     assert "#define PUMA3_QD_LIMIT { HUGE_VAL, 3.0, HUGE_VAL }" in header
+
+
+PUMA_CONTROLLER = "[controller]\ng_star = 7000.0\nk_obs = 10.0\ntau_filter = 5e-3\nk_p = 10.0\nk_i = 0.01\nk_d = 0.4\n"
+WARNED_SHARE = 0.1     # the UR10 with the PUMA's g* sits at the observer bound in about half of the periods
+
+
+def test_the_puma_settings_on_the_ur10_warn_of_the_observer_bound(tmp_path):
+    from codegen.simulation.closed_loop import warning_counts
+    setup, move = ur10(tmp_path)
+    (tmp_path / "hydro.toml").write_text(SIDECAR + PUMA_CONTROLLER)
+    from codegen.description.load import load_setup as load
+    puma = derive_for(load(setup.arm.source, tmp_path / "hydro.toml"), move)
+    assert not puma.derived_controller and puma.controller.g_star == 7000.0
+    ref = reference(puma, move)
+    run = {r.name: r for r in RUNS}["extended_observer"]
+    counts = warning_counts(puma, simulate(puma, ref, run), run, 0.0)
+    assert counts["observer_bound"]["share"] > WARNED_SHARE, counts
+    assert counts["outside_limits"]["periods"] == 0 and counts["voltage_clamped"]["periods"] == 0, counts

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..description.settings import Setup
 from ..progress import Progress
-from ..simulation.closed_loop import RUNS, LoopFunctions, log_columns, simulate
+from ..simulation.closed_loop import RUNS, LoopFunctions, log_columns, simulate, voltage_limit, warning_counts
 from ..simulation.compare import error_stats, first_difference
 from ..simulation.faults import FAULT_CASES, NONE, FaultCase, bound_for
 from ..simulation.harness import prepare_loop
@@ -34,6 +34,8 @@ def run_faults(setup: Setup, out: Path, cases: tuple[FaultCase, ...] = FAULT_CAS
         table[case.name] = {**stats, "bound_mm": bound, "within_bound": stats["max_mm"] <= bound,
                             "voltages_finite": bool(np.all(np.isfinite(u))), "max_abs_u_V": float(np.abs(u).max()),
                             "c_python_bit_identical": diff is None, "what": case.what,
+                            "warnings": warning_counts(setup, c_log, FAULT_RUN, voltage_limit(setup.controller,
+                                                                                              case.faults)),
                             "command": f"python -m codegen faults --only {case.name}"}
         print(f"{'':9s}max {stats['max_mm']:7.3f} mm (bound {bound:4.1f}) median "
               f"{stats['median_mm']:6.3f} mm  max|u| {table[case.name]['max_abs_u_V']:.3f} V  "

@@ -11,7 +11,9 @@ import numpy as np
 
 from ..description.settings import Setup
 from ..progress import Progress
-from ..simulation.closed_loop import RUNS, LoopFunctions, Run, log_columns, simulate
+from ..simulation.closed_loop import (RUNS, WARNING_CAUSES, LoopFunctions, Run, log_columns, simulate, voltage_limit,
+                                      warning_counts)
+from ..simulation.faults import NONE
 from ..simulation.compare import angle_difference, error_stats, first_difference
 from ..simulation.harness import prepare_loop
 from ..simulation.harness_io import write_log
@@ -48,6 +50,15 @@ def print_table(summary: dict) -> None:
               f"{str(s['bit_identical']):>14s}")
 
 
+def print_warnings(summary: dict) -> None:
+    """One line per run and cause that occurred, with its share of the periods."""
+    for name, s in summary["runs"].items():
+        for cause, w in s["warnings"].items():
+            if w["periods"]:
+                print(f"warning: {name}: {WARNING_CAUSES[cause]} in {100 * w['share']:.1f} % of the periods "
+                      f"({w['periods']})")
+
+
 def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Progress | None = None,
              trajectory=None) -> dict:
     """Runs every scenario in C (in the background) and in Python; returns the summary."""
@@ -73,12 +84,16 @@ def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Pr
         s["c_vs_python_max_dq_rad"] = angle_difference(c, py, n)
         s["bit_identical"] = first_difference(c, py, log_columns(n), 0.0) is None
         s["label"] = run.label
+        s["warnings"] = warning_counts(setup, c, run, voltage_limit(setup.controller, NONE))
+        s["warnings_c_equal_python"] = s["warnings"] == warning_counts(setup, py, run,
+                                                                       voltage_limit(setup.controller, NONE))
         summary["runs"][run.name] = s
     if setup.derived_controller:
         summary["derived_controller"] = setup.derived_controller
     plot_figure1(loop.folder / "figure1.png", c_logs, runs, setup)
     (loop.folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print_table(summary)
+    print_warnings(summary)
     progress(f"wrote {loop.folder}/summary.json, figure1.png and the CSVs")
     return summary
 

@@ -190,3 +190,27 @@ def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None =
             x = plant(x, u, scale, step_dt, payload)[0].copy()
         u_prev = u
     return log
+
+
+OBSERVER_BOUND_SHARE = 0.98   # |P_hat| >= this x J g*: the observer's estimate at its switching bound
+WARNING_CAUSES = {"observer_bound": "an observer at its switching bound (|P_hat| >= 0.98 J g*): its disturbance "
+                                    "exceeds g*; raise g* or see docs/model.md 'Derived controller settings'",
+                  "voltage_clamped": "the voltage clamped at the limit (|u| >= voltage_limit)",
+                  "outside_limits": "a joint outside its position or speed limits"}
+
+
+def warning_counts(setup: Setup, log: np.ndarray, run: Run, u_limit: float) -> dict:
+    """Periods of a logged run (C harness or Python alike) per warning cause: {cause: {periods, share}}.
+    The observer counts only where the run uses it; the speed is x2 / i_p."""
+    n = setup.arm.n
+    j = np.array([link.drive.J for link in setup.arm.links])
+    i_p = np.array([link.drive.i_p for link in setup.arm.links])
+    q, x2, u, p_hat = (log[:, 1 + k * n:1 + (k + 1) * n] for k in (0, 1, 3, 5))
+    hits = {"observer_bound": (np.abs(p_hat) >= OBSERVER_BOUND_SHARE * j * setup.controller.g_star).any(axis=1)
+            if run.mode[1] > 0 else np.zeros(len(log), bool),
+            "voltage_clamped": (np.abs(u) >= u_limit).any(axis=1) if u_limit > 0 else np.zeros(len(log), bool),
+            "outside_limits": np.zeros(len(log), bool)}
+    for i, lim in enumerate(setup.limits):
+        qd = x2[:, i] / i_p[i]
+        hits["outside_limits"] |= (q[:, i] < lim.lower) | (q[:, i] > lim.upper) | (np.abs(qd) > lim.velocity)
+    return {cause: {"periods": int(h.sum()), "share": float(h.mean())} for cause, h in hits.items()}
