@@ -209,7 +209,7 @@ def tuned_toml(summary: dict) -> str:
              f"{o['held_out']:.4g} on {summary['held_out_draws']} held-out draws (baseline "
              f"{summary['baseline_objective_mm']['training']:.4g} / {summary['baseline_objective_mm']['held_out']:.4g}).",
              "[controller]"]
-    lines += [f"{k} = {v:.6g}" for k, v in summary["tuned"].items()]
+    lines += [f"{k} = {float(v)!r}" for k, v in summary["tuned"].items()]   # exact: pasted, the same run
     return "\n".join(lines) + "\n"
 
 
