@@ -112,3 +112,11 @@ def test_the_puma_settings_on_the_ur10_warn_of_the_observer_bound(tmp_path):
     counts = warning_counts(puma, simulate(puma, ref, run), run, 0.0)
     assert counts["observer_bound"]["share"] > WARNED_SHARE, counts
     assert counts["outside_limits"]["periods"] == 0 and counts["voltage_clamped"]["periods"] == 0, counts
+
+
+def test_fault_bounds_scale_with_the_arms_own_nominal_run_and_keep_the_built_in_arms():
+    from codegen.simulation.faults import FAULT_CASES, NOMINAL_MM, bound_for
+    for case in FAULT_CASES:
+        assert bound_for(case, NOMINAL_MM) == case.bound_mm, f"{case.name}: the built-in arm's bound moved"
+        assert bound_for(case, 0.5 * NOMINAL_MM) == case.bound_mm, f"{case.name}: never below the stated bound"
+        assert bound_for(case, 10 * NOMINAL_MM) == pytest.approx(10 * case.bound_mm, rel=1e-3), case.name
