@@ -55,8 +55,8 @@ def print_warnings(summary: dict) -> None:
     for name, s in summary["runs"].items():
         for cause, w in s["warnings"].items():
             if w["periods"]:
-                print(f"warning: {name}: {WARNING_CAUSES[cause]} in {100 * w['share']:.1f} % of the periods "
-                      f"({w['periods']})")
+                print(f"warning: {name}: {100 * w['share']:.1f} % of the periods ({w['periods']}): "
+                      f"{WARNING_CAUSES[cause]}")
 
 
 def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Progress | None = None,

@@ -193,8 +193,9 @@ def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None =
 
 
 OBSERVER_BOUND_SHARE = 0.98   # |P_hat| >= this x J g*: the observer's estimate at its switching bound
-WARNING_CAUSES = {"observer_bound": "an observer at its switching bound (|P_hat| >= 0.98 J g*): its disturbance "
-                                    "exceeds g*; raise g* or see docs/model.md 'Derived controller settings'",
+WARNING_CAUSES = {"observer_bound": "an observer at its switching bound (|P_hat| >= 0.98 J g*): the disturbance it "
+                                    "sees exceeds g*, its estimate is a bounded correction (docs/model.md, "
+                                    "'Derived controller settings')",
                   "voltage_clamped": "the voltage clamped at the limit (|u| >= voltage_limit)",
                   "outside_limits": "a joint outside its position or speed limits"}
 
