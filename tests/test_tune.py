@@ -29,6 +29,12 @@ def test_bad_tuning_options_are_refused_by_name_and_write_nothing(args, fragment
     assert not out.exists()
 
 
+def test_a_bad_scheduler_is_refused_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["tune", "--trajectory", TRAJECTORY, "--scheduler", "nowhere", "--out", str(out)]) == 2
+    assert "--scheduler 'nowhere'" in capsys.readouterr().err and not out.exists()
+
+
 def test_a_spec_that_sweeps_controller_settings_is_refused(tmp_path, capsys):
     spec = tmp_path / "spec.toml"
     spec.write_text('seed = 1\nruns = 2\n[param]\n"controller.k_p" = { dist = "uniform", low = 5.0, high = 20.0 }\n')

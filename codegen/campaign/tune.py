@@ -115,8 +115,8 @@ def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: i
     return hashlib.sha256(json.dumps(what, default=str).encode()).hexdigest()
 
 
-def build(setup: Setup, spec: Spec, out: Path, workers, scheduler, quantile: float, progress: Progress) -> Tuner:
-    """Generate and build the harness once (controller settings runtime), connect to Dask."""
+def build(setup: Setup, spec: Spec, out: Path, connection, quantile: float, progress: Progress) -> Tuner:
+    """Generate and build the harness once (controller settings runtime)."""
     base = {f: getattr(setup.controller, f) for f in SPACE}
     setup = rt.with_controller_runtime(spec_setup(setup, spec), tuple(SPACE))
     loop = prepare_loop(setup, out / "build", progress, trajectory=spec.trajectory)
@@ -124,7 +124,7 @@ def build(setup: Setup, spec: Spec, out: Path, workers, scheduler, quantile: flo
     np.save(out / "build" / engine.REFERENCE, ref)
     ctx = engine.Context(str((loop.exe.parent / library.LIBRARY_NAME).resolve()),
                          str((out / "build" / engine.REFERENCE).resolve()), setup, tuple(float(v) for v in loop.x0))
-    return Tuner(ctx, engine.client_for(workers, scheduler), base, quantile)
+    return Tuner(ctx, connection, base, quantile)
 
 
 def tune(setup: Setup, spec: Spec, out: Path, trials: int, mode: str = "extended_observer", quantile: float = 0.95,
@@ -134,6 +134,15 @@ def tune(setup: Setup, spec: Spec, out: Path, trials: int, mode: str = "extended
     objective.png; returns the tuning summary."""
     import optuna
     out = Path(out)
+    connection = engine.client_for(workers, scheduler)     # a bad --scheduler: before anything is written
+    try:
+        return _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress)
+    finally:
+        connection.close()
+
+
+def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress) -> dict:
+    import optuna
     out.mkdir(parents=True, exist_ok=True)
     digest = _config_digest(setup, spec, mode, quantile, seed)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -144,22 +153,19 @@ def tune(setup: Setup, spec: Spec, out: Path, trials: int, mode: str = "extended
         raise UsageError(f"--out {out}: holds a tuning study of another arm, spec, mode, quantile or seed: give "
                          f"another --out, or delete {out / 'tuning.db'} to start over")
     study.set_user_attr("digest", digest)
-    tuner = build(setup, spec, out, workers, scheduler, quantile, progress)
-    try:
-        done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-        if not study.trials:
-            study.enqueue_trial(dict(tuner.base))                # trial 0: the setup's own settings
-        start = time.monotonic()
-        _optimise(study, tuner, spec, max(0, trials - len(done)), setup.controller.control_period, progress)
-        train_s = time.monotonic() - start
-        best = dict(study.best_params)
-        holdout = replace(spec, seed=spec.seed + HOLDOUT_SEED, runs=holdout_runs or spec.runs)
-        check = {name: {"training": tuner.evaluate(spec, s, spec.batch)["objective"],
-                        "held_out": tuner.evaluate(holdout, s, spec.batch)} for name, s in
-                 (("baseline", tuner.base), ("tuned", best))}
-        n_workers = len(tuner.connection.client.scheduler_info(n_workers=-1)["workers"])
-    finally:
-        tuner.connection.close()
+    tuner = build(setup, spec, out, connection, quantile, progress)
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if not study.trials:
+        study.enqueue_trial(dict(tuner.base))                # trial 0: the setup's own settings
+    start = time.monotonic()
+    _optimise(study, tuner, spec, max(0, trials - len(done)), setup.controller.control_period, progress)
+    train_s = time.monotonic() - start
+    best = dict(study.best_params)
+    holdout = replace(spec, seed=spec.seed + HOLDOUT_SEED, runs=holdout_runs or spec.runs)
+    check = {name: {"training": tuner.evaluate(spec, s, spec.batch)["objective"],
+                    "held_out": tuner.evaluate(holdout, s, spec.batch)} for name, s in
+             (("baseline", tuner.base), ("tuned", best))}
+    n_workers = len(connection.client.scheduler_info(n_workers=-1)["workers"])
     summary = {"arm": setup.arm.name, "mode": mode, "objective": f"p{quantile * 100:g} of max gripper error, mm",
                "spec": str(spec.path), "draws": spec.runs, "held_out_draws": holdout.runs,
                "held_out_seed": holdout.seed, "trials": len(study.trials), "seed": seed, "workers": n_workers,
