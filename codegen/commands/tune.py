@@ -2,6 +2,7 @@
 (codegen/campaign/tune.py) -> OUT/tuned.toml, trials.parquet, tuning.json, objective.png."""
 from __future__ import annotations
 
+import json
 import tempfile
 from dataclasses import replace
 from pathlib import Path
@@ -12,18 +13,19 @@ from ..description.settings import Setup
 from ..progress import Progress
 
 
-def load_spec(setup: Setup, spec_path, runs: int | None):
-    """The given spec, or the built-in one (DEFAULT_SPEC)."""
+def load_spec(setup: Setup, spec_path, runs: int | None, trajectory):
+    """The given spec, or the built-in one (DEFAULT_SPEC) along ``trajectory`` (the tuner runs the
+    command's trajectory either way)."""
     if spec_path:
         return read_spec(spec_path, setup, runs)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "tune_spec.toml"
-        path.write_text(DEFAULT_SPEC)
+        path.write_text(DEFAULT_SPEC + f"\n[scenario]\ntrajectory = {json.dumps(str(Path(trajectory).resolve()))}\n")
         return replace(read_spec(path, setup, runs), path=Path("(built-in tune spec)"))
 
 
 def run_tune(setup: Setup, args, out: Path) -> dict:
-    spec = tuning_spec(load_spec(setup, args.spec, args.runs), args.mode, args.trajectory)
+    spec = tuning_spec(load_spec(setup, args.spec, args.runs, args.trajectory), args.mode, args.trajectory)
     progress = Progress()
     summary = tune(setup, spec, out, args.trials, args.mode, args.quantile, args.seed, args.workers, args.scheduler,
                    args.held_out_runs, progress)
