@@ -27,9 +27,12 @@ EPILOG = "Run '%(prog)s COMMAND --help' for a command's options."
 INTERRUPTED = 130        # exit status after a Ctrl-C (128 + SIGINT, as a shell reports it)
 
 
-def load(path: str | None, hydro: str | None = None):
-    """The arm file's (or URDF's) Setup; the built-in arm's known triangle-inequality warnings are
-    silenced. Cylinders derived from a URDF's collision geometry are printed."""
+def load(path: str | None, hydro: str | None = None, trajectory: str | None = None, limits: bool = False):
+    """The arm file's (or URDF's) Setup with the controller settings it does not give derived along
+    ``trajectory`` (model.settings_rules); the built-in arm's known triangle-inequality warnings are
+    silenced. Cylinders derived from a URDF's collision geometry and derived settings are printed.
+    ``limits``: refuse a trajectory outside the joint limits (run, faults, report)."""
+    from ..model.settings_rules import derive_for, describe
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         setup = load_setup(Path(path) if path else DEFAULT_ARM, hydro)
@@ -39,6 +42,9 @@ def load(path: str | None, hydro: str | None = None):
     for link, c in setup.derived.items():
         print(f"derived cylinder of {link}: r = {c['radius']:.4f} m, l = {c['length']:.4f} m, origin "
               f"{tuple(round(x, 4) for x in c['origin'])}, axis {tuple(round(x, 4) for x in c['axis'])} ({c['how']})")
+    setup = derive_for(setup, trajectory, limits)
+    if setup.derived_controller:
+        print(describe(setup.derived_controller))
     return setup
 
 
@@ -78,7 +84,7 @@ def _cmd_generate(args) -> int:
 
 def _cmd_run(args) -> int:
     from .run import main_job, replay
-    setup = load(args.arm_file, args.hydro)
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
     if (args.replay is None) != (args.index is None):
         raise UsageError("--replay and --index go together: --replay OUT/campaign.parquet --index RUN")
     if args.replay is not None:
@@ -98,7 +104,8 @@ def _cmd_faults(args) -> int:
         raise UsageError(f"--only {args.only}: unknown fault case; choose one of {', '.join(names)}")
     cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
     out = _out_dir(args.out)
-    summary = run_faults(load(args.arm_file, args.hydro), out, cases, trajectory=args.trajectory)
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    summary = run_faults(setup, out, cases, trajectory=args.trajectory)
     bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
     print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
     return 1 if bad else 0
@@ -126,10 +133,31 @@ def _cmd_campaign(args) -> int:
     return 0 if summary["runs"] else 1
 
 
+def _quantile(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1], got {text!r}") from None
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] (0.95: p95), got {value}")
+    return value
+
+
+def _cmd_tune(args) -> int:
+    from .tune import run_tune
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers and --scheduler: give one (--workers sizes a LocalCluster; a cluster at "
+                         "--scheduler has its own workers)")
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    run_tune(setup, args, _out_dir(args.out))
+    return 0
+
+
 def _cmd_report(args) -> int:
     from .report import embedded_report, print_report
     out = _out_file(args.out, "embedded.json")
-    print_report(embedded_report(load(args.arm_file, args.hydro), out, args.vectors, not args.no_analysis,
+    setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
+    print_report(embedded_report(setup, out, args.vectors, not args.no_analysis,
                                  trajectory=args.trajectory))
     print(f"wrote {out}")
     return 0
@@ -156,6 +184,7 @@ def _cmd_publish(args) -> int:
 
 
 def parser(prog: str | None = None) -> argparse.ArgumentParser:
+    from ..simulation.closed_loop import RUNS
     from ..simulation.faults import FAULT_CASES
     p = argparse.ArgumentParser(prog=prog, description=DESCRIPTION, epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__} (uwcodegen)")
@@ -213,6 +242,23 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     c.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT) instead "
                    "of a local cluster; OUT must be on a folder its workers can read")
     c.set_defaults(func=_cmd_campaign)
+    t = command("tune", "tune the controller settings of one mode on a campaign of draws (Optuna TPE on Dask)",
+                "results/tune", "output folder (default: results/tune): tuned.toml, trials.parquet, tuning.json, "
+                "objective.png, tuning.db (resume)")
+    t.add_argument("--trajectory", required=True, help=trajectory_help)
+    t.add_argument("--spec", help="campaign spec of the draws (TOML, as for 'campaign'); default: a built-in spec "
+                   "(fluid scale, friction step, payload, noise, encoder, jitter; 50 draws)")
+    t.add_argument("--trials", type=_positive_int, default=200, help="Optuna trials (default 200)")
+    t.add_argument("--runs", type=_positive_int, help="draws per trial (default: the spec's)")
+    t.add_argument("--held-out-runs", type=_positive_int, help="held-out draws (default: as many as training)")
+    t.add_argument("--mode", default="extended_observer", choices=[r.name for r in RUNS],
+                   help="the controller mode tuned (default extended_observer)")
+    t.add_argument("--quantile", type=_quantile, default=0.95, help="objective: this quantile of the draws' max "
+                   "gripper error (default 0.95; 1: the worst)")
+    t.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    t.add_argument("--workers", type=_positive_int, help="worker processes of the local Dask cluster")
+    t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
+    t.set_defaults(func=_cmd_tune)
     u = command("publish", "regenerate the README's figures (run, faults, report, bench; about 7 min)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
     u.set_defaults(func=_cmd_publish)

@@ -22,7 +22,7 @@ from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
 from .parameters import read_runtime
 from .schema import REQUIRED, ArmFileError, Table, duplicate_key, loads_toml
-from .settings import Setup, read_controller, read_scenario
+from .settings import Setup, limits_of, read_controller, read_limit, read_scenario
 
 IDENTIFIER_CHARS = set("abcdefghijklmnopqrstuvwxyz0123456789_")
 NAME_MAX = 64           # characters of an arm name: a symbol prefix, and C99 guarantees 63 significant
@@ -84,6 +84,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     dh = [_dh(t) for t in rows]
     frames = standard_to_modified(dh) if convention == "standard" else [np.eye(4)] * len(dh)
     links = []
+    limits = [read_limit(tab.table("limit")) if tab.has("limit") else None for tab in rows]
     for i, (tab, row) in enumerate(zip(rows, dh)):
         alpha, a = modified_offsets(dh, i, convention)
         links.append(_link(tab, row, alpha, a, frames[i], fluid, drive_tab))
@@ -91,7 +92,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     top.check()                                   # every error of the file at once
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
     arm = Arm(name, tuple(links), gravity, slices, tool, fluid, source, digest, drag_method, runtime)
-    return Setup(arm, replace(controller, runtime=controller_runtime), scenario)
+    return Setup(arm, replace(controller, runtime=controller_runtime), scenario, limits=limits_of(limits))
 
 
 def is_identifier(name: str) -> bool:

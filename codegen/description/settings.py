@@ -9,6 +9,9 @@ from dataclasses import dataclass, field
 from .model import Arm, Vec3
 from .schema import Table
 
+# the settings model.settings_rules derives from the arm when the file gives none
+DERIVED_KEYS = ("g_star", "tau_filter", "k_obs", "k_p", "k_i", "k_d")   # voltage_limit: none unless given
+
 
 @dataclass(frozen=True)
 class Controller:
@@ -24,6 +27,8 @@ class Controller:
     voltage_limit: float      # V, |u| clamp; math.inf for none
     load_from: str            # P*: "reference" (q_d, qd_d, qdd_d), "measured" (q, x2/i_p, qdd_d), or
                               # "table": the reference's, from a table made before the run (controller_law)
+    # the [controller] keys the file gave; the others are derived from the arm (model.settings_rules)
+    given: frozenset = field(default=frozenset(DERIVED_KEYS), compare=False)
     runtime: tuple[str, ...] = ()   # controller.* entries of the runtime parameter vector p
 
 
@@ -57,6 +62,29 @@ class Scenario:
 
 
 @dataclass(frozen=True)
+class JointLimit:
+    """One joint's limits (optional in the arm file, from the URDF's <limit>); inf: none."""
+    lower: float = -math.inf     # rad | m
+    upper: float = math.inf      # rad | m
+    velocity: float = math.inf   # rad/s | m/s, |qd| <= velocity
+    effort: float = math.inf     # N m | N, |tau| <= effort
+
+
+def read_limit(t: Table, base: JointLimit = JointLimit()) -> JointLimit:
+    """A ``limit = {lower, upper, velocity, effort}`` table over ``base`` (the URDF's); lower <= upper."""
+    def number(key, unit, positive=False):
+        if not t.has(key):
+            return getattr(base, key)
+        return t.number(key, lo=0.0 if positive else None, lo_open=positive, unit=unit)
+    lim = JointLimit(lower=number("lower", "rad | m"), upper=number("upper", "rad | m"),
+                     velocity=number("velocity", "rad/s | m/s", True), effort=number("effort", "N m | N", True))
+    t.done()
+    if lim.lower > lim.upper:
+        t.error("lower", f"a lower limit <= upper ({lim.upper:g}): swap them", lim.lower)
+    return lim
+
+
+@dataclass(frozen=True)
 class Setup:
     """What one arm file describes: the arm, its controller settings, its reference scenario."""
     arm: Arm
@@ -64,11 +92,23 @@ class Setup:
     scenario: Scenario
     # URDF arms: link name -> the drag cylinder derived from its collision geometry (geometry.py)
     derived: dict = field(default_factory=dict, compare=False)
+    # the [controller] settings derived from the arm (model.settings_rules.derive) and how
+    derived_controller: dict = field(default_factory=dict, compare=False)
+    # per joint JointLimit (inf where none), or () when the file and the URDF give none
+    limits: tuple = ()
     # entries of the plant's own runtime vector (its true coefficients); None: the arm's entries
     plant_runtime: tuple[str, ...] | None = None
 
 
+def limits_of(links_limits: list) -> tuple:
+    """Setup.limits from a per-joint list of JointLimit | None: () when none is given."""
+    if all(lim is None for lim in links_limits):
+        return ()
+    return tuple(lim or JointLimit() for lim in links_limits)
+
+
 def read_controller(t: Table) -> Controller:
+    given = frozenset(k for k in DERIVED_KEYS if t.has(k))
     c = Controller(
         control_period=t.number("control_period", 1e-4, lo=0.0, lo_open=True, unit="s"),
         k_obs=t.number("k_obs", 10.0, lo=0.0, unit="1/s"),
@@ -81,6 +121,7 @@ def read_controller(t: Table) -> Controller:
         voltage_limit=t.number("voltage_limit", math.inf, lo=0.0, lo_open=True, unit="V")
         if t.has("voltage_limit") else math.inf,
         load_from=t.string("load_from", "reference", choices=LOAD_FROM),
+        given=given,
     )
     t.done()
     if c.tau_filter < c.control_period:
@@ -111,3 +152,18 @@ def read_scenario(t: Table) -> Scenario:
     )
     t.done()
     return s
+
+
+def check_limits(setup: Setup, ref, where: str) -> None:
+    """Refuse a reference that leaves a joint's position or speed limits (TrajectoryError naming the
+    joint, the time and the value)."""
+    from ..simulation.trajectory import TrajectoryError
+    for i, lim in enumerate(setup.limits):
+        for values, lo, hi, what in ((ref.q[:, i], lim.lower, lim.upper, "position"),
+                                     (ref.qd[:, i], -lim.velocity, lim.velocity, "speed")):
+            out = (values < lo) | (values > hi)
+            if out.any():
+                k = int(out.argmax())
+                raise TrajectoryError(f"{where}: joint {i} leaves its {what} limits [{lo:g}, {hi:g}] at t = "
+                                      f"{ref.t[k]:g} s ({values[k]:.6g}): keep the waypoints inside the limits or "
+                                      "slow the trajectory down")

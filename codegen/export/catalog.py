@@ -1,6 +1,8 @@
 """The exported function set of an arm, with the documentation the header shows."""
 from __future__ import annotations
 
+import casadi as ca
+
 from ..description.model import Arm
 from ..description.parameters import entries as setup_entries, plant_entries
 from ..description.settings import Setup
