@@ -5,7 +5,7 @@ import importlib.metadata
 import pytest
 
 from codegen.description.load import load_setup
-from codegen.model.settings_rules import derive_for
+from codegen.simulation.derived import derive_for
 from codegen.simulation.closed_loop import RUNS, LoopFunctions, simulate
 from codegen.simulation.compare import error_stats
 from codegen.simulation.trajectory import reference

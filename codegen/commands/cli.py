@@ -32,7 +32,8 @@ def load(path: str | None, hydro: str | None = None, trajectory: str | None = No
     ``trajectory`` (model.settings_rules); the built-in arm's known triangle-inequality warnings are
     silenced. Cylinders derived from a URDF's collision geometry and derived settings are printed.
     ``limits``: refuse a trajectory outside the joint limits (run, faults, report)."""
-    from ..model.settings_rules import derive_for, describe
+    from ..model.settings_rules import describe
+    from ..simulation.derived import derive_for
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         setup = load_setup(Path(path) if path else DEFAULT_ARM, hydro)

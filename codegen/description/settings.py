@@ -152,18 +152,3 @@ def read_scenario(t: Table) -> Scenario:
     )
     t.done()
     return s
-
-
-def check_limits(setup: Setup, ref, where: str) -> None:
-    """Refuse a reference that leaves a joint's position or speed limits (TrajectoryError naming the
-    joint, the time and the value)."""
-    from ..simulation.trajectory import TrajectoryError
-    for i, lim in enumerate(setup.limits):
-        for values, lo, hi, what in ((ref.q[:, i], lim.lower, lim.upper, "position"),
-                                     (ref.qd[:, i], -lim.velocity, lim.velocity, "speed")):
-            out = (values < lo) | (values > hi)
-            if out.any():
-                k = int(out.argmax())
-                raise TrajectoryError(f"{where}: joint {i} leaves its {what} limits [{lo:g}, {hi:g}] at t = "
-                                      f"{ref.t[k]:g} s ({values[k]:.6g}): keep the waypoints inside the limits or "
-                                      "slow the trajectory down")

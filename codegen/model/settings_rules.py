@@ -22,7 +22,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..description.settings import DERIVED_KEYS, Setup, check_limits
+from ..description.settings import DERIVED_KEYS, Setup
 from .drives import reference_load_function
 from .dynamics import mass_matrix
 
@@ -138,25 +138,6 @@ def derive(setup: Setup, ref=None) -> tuple[Setup, dict]:
     derived = {**chosen, "d_max_rad_s2": _round(dist["d_max"]), "inertia_ratio": _round(dist["inertia_ratio"]),
                "from": dist["from"]}
     return replace(setup, controller=controller, derived_controller=derived), derived
-
-
-def derive_for(setup: Setup, trajectory=None, limits: bool = False) -> Setup:
-    """``derive`` along the reference the commands will run (the trajectory file, or the paper's
-    path); where none can be made (e.g. ``generate`` for an arm that is not 3-joint), the static
-    fallback of ``disturbance``. ``limits``: refuse a reference outside the joint limits."""
-    derive_any = not all(k in setup.controller.given for k in DERIVED_KEYS)
-    if not derive_any and not (limits and setup.limits):
-        return setup
-    from ..simulation.trajectory import TrajectoryError, reference
-    try:
-        ref = reference(setup, trajectory)
-    except TrajectoryError:
-        if trajectory is not None or limits:
-            raise
-        ref = None
-    if limits and setup.limits:
-        check_limits(setup, ref, str(trajectory or "the paper's path"))
-    return derive(setup, ref)[0] if derive_any else setup
 
 
 def describe(derived: dict) -> str:
