@@ -226,6 +226,7 @@ def test_replay_reproduces_a_table_row_with_the_executable(reference_table, tmp_
     ("seed = 1\nruns = 4\nmodes = [\"pd\"]\n", "field 'modes'"),
     ("seed = 1\nrun = 4\n", "misspelling of 'runs'"),
     ("seed = 1\nruns = 4\n[param]\njitter = 0.1\n[plot]\nmap = [\"jitter\", \"wind\"]\n", "plot.map"),
+    ("seed = 1\nruns = 4\n[param]\njitter = 0.1\n[plot]\nmap = [[\"jitter\"], \"jitter\"]\n", "plot.map"),
     ("seed = 1\nruns = 4\n[scenario]\ntrajectory = \"nowhere.toml\"\n", "scenario.trajectory"),
     ("seed = 1\nruns = 4\n[scenario]\nduration = 0.2\n", "scenario.duration"),
 ])

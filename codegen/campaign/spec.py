@@ -288,7 +288,8 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
             params[name] = dist
     plot = t.table("plot", {})
     axes = plot.raw("map", None)
-    if axes is not None and not (isinstance(axes, list) and len(axes) == 2 and all(a in params for a in axes)
+    if axes is not None and not (isinstance(axes, list) and len(axes) == 2
+                                 and all(isinstance(a, str) and a in params for a in axes)
                                  and axes[0] != axes[1]):
         plot.error("map", "two different swept parameters of [param] (" + ", ".join(params) + ")", axes)
         axes = None
