@@ -17,7 +17,7 @@ configure_file(model_config.h.in "${CMAKE_CURRENT_BINARY_DIR}/model_config.h" @O
 add_executable(uwharness harness.c loop.c scenario.c faults.c)
 # libuwh: uwh_run (library.c) for codegen/campaign via ctypes; the model's static library goes into it
 set_target_properties(${MODEL_NAME} PROPERTIES POSITION_INDEPENDENT_CODE ON)
-add_library(uwh SHARED library.c loop.c faults.c)
+add_library(uwh SHARED library.c loop.c scenario.c faults.c)
 target_link_libraries(uwh PRIVATE ${MODEL_NAME} m)
 foreach(target uwharness uwh)
   target_include_directories(${target} PRIVATE "${CMAKE_CURRENT_BINARY_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -50,3 +50,12 @@ add_test(NAME missing_reference_is_refused
 set_tests_properties(missing_reference_is_refused PROPERTIES WILL_FAIL TRUE)
 add_test(NAME no_arguments_is_refused COMMAND uwharness)
 set_tests_properties(no_arguments_is_refused PROPERTIES WILL_FAIL TRUE)
+# strict parsing: the message names the file, the line and the key (make_inputs.py writes these files)
+add_test(NAME trailing_text_is_refused
+         COMMAND uwharness ${T}/short_reference.csv ${T}/trailing_text.scenario ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
+set_tests_properties(trailing_text_is_refused PROPERTIES PASS_REGULAR_EXPRESSION
+                     "trailing_text.scenario line 4: 'control_period' expects 1 finite number\\(s\\), got '0.0001junk'")
+add_test(NAME fractional_seed_is_refused
+         COMMAND uwharness ${T}/short_reference.csv ${T}/fractional_seed.scenario ${CMAKE_CURRENT_BINARY_DIR}/x.csv)
+set_tests_properties(fractional_seed_is_refused PROPERTIES PASS_REGULAR_EXPRESSION
+                     "fractional_seed.scenario line 6: 'seed' = 12345.9 must be an integer")

@@ -67,7 +67,8 @@ int uwh_run(const double *reference, long rows, const scenario_t *sc, double set
   summary_ctx_t c;
   double diverged_at = NAN;
   int rc;
-  if (loop_check_arm(sc, "scenario", err, (size_t)errlen) != 0) return 2;
+  if (scenario_check(sc, err, (size_t)errlen) != 0 || loop_check_arm(sc, "scenario", err, (size_t)errlen) != 0)
+    return 2;
   if (rows < 1 || sc->plant_substeps < 1 || !(sc->control_period > 0)) {
     snprintf(err, (size_t)errlen, "rows %ld, plant_substeps %d, control_period %g: expected positive values", rows,
              sc->plant_substeps, sc->control_period);

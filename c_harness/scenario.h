@@ -45,9 +45,16 @@ typedef struct {
   char buf[HARNESS_MAX_LINE];
 } reference_t;
 
-/* 0 on success; on failure -1 with a message in err. */
+/* 0 on success; on failure -1 with a message in err. scenario_parse reads an open file (named
+ * `path` in messages; the caller closes it); both end with scenario_check. */
 int scenario_read(const char *path, scenario_t *s, char *err, size_t errlen);
+int scenario_parse(FILE *f, const char *path, scenario_t *s, char *err, size_t errlen);
+/* Every number of *s finite, within the bounds of its key and whole where it counts, arm_sha256 64 hex
+ * digits: 0, else -1 with "scenario: 'key' = v is outside [lo, hi]" (or "must be an integer") in err. */
+int scenario_check(const scenario_t *s, char *err, size_t errlen);
+/* reference_attach reads the header from an open file, which reference_close closes. */
 int reference_open(reference_t *r, const char *path, char *err, size_t errlen);
+int reference_attach(reference_t *r, FILE *f, const char *path, char *err, size_t errlen);
 /* 1: a row was read into row[REFERENCE_COLS]; 0: end of file; -1: error (message in err). */
 int reference_next(reference_t *r, double *row, char *err, size_t errlen);
 void reference_close(reference_t *r);

@@ -137,3 +137,78 @@ def test_unknown_scenario_key(harness, tmp_path):
     scen.write_text(SHORT_SCENARIO.read_text() + "gain = 3\n")
     out = tmp_path / "out.csv"
     _refused(_run(harness, SHORT_REF, scen, out), out, "unknown key 'gain'")
+
+
+def _scenario_with(tmp_path, old, new):
+    text = SHORT_SCENARIO.read_text()
+    assert old in text, f"'{old}' not in the committed short scenario"
+    scen = tmp_path / "s.scenario"
+    scen.write_bytes(text.replace(old, new, 1).encode())
+    return scen
+
+
+@pytest.mark.parametrize("old,new,fragments", [
+    ("control_period = 0.0001\n", "control_period = 0.0001junk\n",
+     ("line 4", "'control_period' expects 1 finite number(s), got '0.0001junk'")),
+    ("mode = 1.0 1.0 1.0\n", "mode = 1.0 1.0 1.0xyz\n", ("line 8", "'mode' expects 3 finite number(s)")),
+    ("mode = 1.0 1.0 1.0\n", "mode = 1.0 1.0 1.0 \n", ()),          # trailing blanks are no text
+    ("plant_substeps = 1\n", "plant_substeps = 1\nseed = 12345.9\n", ("line 6", "'seed' = 12345.9 must be an integer")),
+    ("plant_substeps = 1\n", "plant_substeps = 1.5\n", ("line 5", "'plant_substeps' = 1.5 must be an integer")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\nencoder_counts = 4096.5\n",
+     ("line 6", "'encoder_counts' = 4096.5 must be an integer")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\nstuck_periods = 0.5\n", ("line 6", "'stuck_periods' = 0.5 must be")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\nlog_every = 2.5\n", ("line 6", "'log_every' = 2.5 must be")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\np_star_table = 0.5\n", ("line 6", "'p_star_table' = 0.5 must be")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\nseed = 1e300\n", ("line 6", "'seed' = 1e+300 is outside [1, ")),
+    ("mode = 1.0 1.0 1.0\n", "mode = 1.0 2 1.0\n", ("line 8", "'mode' (number 2) = 2 is outside [0, 1]")),
+    ("plant_substeps = 1\n", "plant_substeps = 1\nseed = 1\x002\n", ("line 6", "NUL byte at column 9")),
+])
+def test_strict_scenario_parsing(harness, tmp_path, old, new, fragments):
+    """The header's "strictly parsed": no text glued to a number, integer keys whole, a NUL byte named."""
+    scen = _scenario_with(tmp_path, old, new)
+    out = tmp_path / "out.csv"
+    proc = _run(harness, SHORT_REF, scen, out)
+    if not fragments:
+        assert proc.returncode == 0, proc.stderr
+        return
+    _refused(proc, out, "s.scenario " + fragments[0], *fragments[1:])
+
+
+def test_nul_byte_in_reference(harness, tmp_path):
+    ref = _edited_reference(tmp_path, 4, 2, "0.1\x002")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "ref.csv line 5: NUL byte at column")
+
+
+def test_text_after_a_reference_number(harness, tmp_path):
+    ref = _edited_reference(tmp_path, 6, 12, "0.25junk")
+    out = tmp_path / "out.csv"
+    _refused(_run(harness, ref, SHORT_SCENARIO, out), out, "line 7, column 13", "not a finite number")
+
+
+@pytest.mark.parametrize("faults,scenario,fragment", [
+    ({"seed": float("nan")}, {}, "scenario: 'seed' = nan is outside [1, 9007199254740992]"),
+    ({"seed": 1e300}, {}, "scenario: 'seed' = 1e+300 is outside"),
+    ({"encoder_counts": 1e19}, {}, "scenario: 'encoder_counts' = 1e+19 is outside [0, 1e+12]"),
+    ({"encoder_counts": 100.5}, {}, "scenario: 'encoder_counts' = 100.5 must be an integer"),
+    ({"jitter": -1.0}, {}, "scenario: 'jitter' = -1 is outside [0, 1]"),
+    ({}, {"plant_substeps": 0}, "scenario: 'plant_substeps' = 0 is outside [1, 1000]"),
+    ({}, {"friction_step_time": float("inf")}, "scenario: 'friction_step_time' = inf is outside"),
+])
+def test_uwh_run_checks_the_struct(harness, faults, scenario, fragment):
+    """libuwh's uwh_run range-checks the struct it is given with the scenario reader's bounds (it
+    converted an out-of-range seed or encoder_counts to an integer before)."""
+    from dataclasses import replace
+
+    from codegen.campaign.library import load
+    from codegen.simulation.faults import NONE
+
+    setup = codegen.default_setup()
+    bad = replace(setup, scenario=replace(setup.scenario, **scenario))
+    lib = load(str(harness.parent / "libuwh.so"))
+    table = np.loadtxt(SHORT_REF, delimiter=",", skiprows=1)
+    x0 = np.array(SHORT_SCENARIO.read_text().split("initial_state = ")[1].split(), dtype=float)
+    assert lib.run(table, setup, RUNS[3], x0, NONE)["periods"] == len(table), "the unchanged scenario must run"
+    with pytest.raises(RuntimeError) as refused:
+        lib.run(table, bad, RUNS[3], x0, replace(NONE, **faults))
+    assert fragment in str(refused.value), str(refused.value)

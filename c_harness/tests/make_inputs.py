@@ -1,5 +1,6 @@
 """Regenerate the committed ctest inputs: the first 200 reference rows of the default arm and
-the extended SACD + observer scenario. Run from the repository root:
+the extended SACD + observer scenario, and the scenarios the harness must refuse.
+Run from the repository root:
     python c_harness/tests/make_inputs.py
 """
 from pathlib import Path
@@ -11,6 +12,9 @@ from codegen.simulation.trajectory import Reference, reference
 
 ROWS = 200
 HERE = Path(__file__).resolve().parent
+# ctest refusal cases (c_harness/CMakeLists.txt): file -> (line of short.scenario, its replacement)
+REFUSED = {"trailing_text.scenario": ("control_period = 0.0001", "control_period = 0.0001junk"),
+           "fractional_seed.scenario": ("plant_substeps = 1", "plant_substeps = 1\nseed = 12345.9")}
 
 
 def main():
@@ -19,6 +23,9 @@ def main():
     short = Reference(ref.t[:ROWS], ref.q[:ROWS], ref.qd[:ROWS], ref.qdd[:ROWS], ref.p[:ROWS])
     write_reference(HERE / "short_reference.csv", setup.arm, short)
     write_scenario(HERE / "short.scenario", setup, RUNS[3], initial_plant_state(setup, ref))
+    text = (HERE / "short.scenario").read_text()
+    for name, (line, replacement) in REFUSED.items():
+        (HERE / name).write_text(text.replace(line + "\n", replacement + "\n", 1))
 
 
 if __name__ == "__main__":
