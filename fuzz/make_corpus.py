@@ -2,7 +2,8 @@
     python fuzz/make_corpus.py
 Seeds: rest (all zero), exactly zero velocity at random postures, velocities that put a drag
 slice or a link's axial flow exactly at the Reynolds threshold, subnormals, -0, huge values,
-and controller inputs recorded from the closed loop."""
+and controller inputs recorded from the closed loop. The harness readers' seeds: the committed
+ctest scenario with and without every fault key, and the first rows of its reference table."""
 import struct
 from pathlib import Path
 
@@ -21,7 +22,27 @@ def _write(folder: Path, name: str, values) -> None:
     (folder / name).write_bytes(struct.pack(f"<{len(values)}d", *[float(v) for v in values]))
 
 
+FAULT_LINES = ("seed = 12345", "noise_x2 = 0.01", "noise_current = 0.001", "encoder_counts = 4096",
+               "payload_mass = 0.5", "payload_time = 0.01", "friction_step2_time = 0.015",
+               "friction_step2_scale = 2.0", "voltage_limit = 24.0", "stuck_start = 0.005", "stuck_periods = 3",
+               "jitter = 0.5", "log_every = 2", "p_star_table = 1")
+
+
+def harness_corpus():
+    tests = HERE.parent / "c_harness" / "tests"
+    scenario, ref = HERE / "corpus" / "scenario", HERE / "corpus" / "reference"
+    scenario.mkdir(parents=True, exist_ok=True)
+    ref.mkdir(parents=True, exist_ok=True)
+    text = (tests / "short.scenario").read_text()
+    (scenario / "short").write_text(text)
+    (scenario / "all_faults").write_text(text + "\n".join(FAULT_LINES) + "\n")
+    lines = (tests / "short_reference.csv").read_text().splitlines(keepends=True)
+    (ref / "header_only").write_text(lines[0])
+    (ref / "three_rows").write_text("".join(lines[:4]))
+
+
 def main():
+    harness_corpus()
     setup = codegen.default_setup()
     arm, n = setup.arm, setup.arm.n
     rnea, ctrl = HERE / "corpus" / "rnea", HERE / "corpus" / "controller"
