@@ -21,6 +21,8 @@ from tools import REPO, require_tools
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
 FUZZ_SECONDS = int(os.environ.get("UW_FUZZ_SECONDS", "30"))   # per target; CI: 2 x 30 s
+# executions per CI run of each harness reader (~100k/s each here); long run: fuzz/CMakeLists.txt
+READER_RUNS = int(os.environ.get("UW_FUZZ_READER_RUNS", "500000"))
 SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 SHORT_REF = REPO / "c_harness" / "tests" / "short_reference.csv"
 SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
@@ -46,6 +48,22 @@ def test_fuzz_generated_code(fuzzers, target, tmp_path):
     print(f"fuzz_{target}: {runs[-1] if runs else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
     assert proc.returncode == 0, f"fuzz_{target} found a problem:\n{proc.stderr[-3000:]}"
     assert runs, proc.stderr[-2000:]
+
+
+@pytest.mark.parametrize("target", ["scenario", "reference"])
+def test_fuzz_harness_readers(fuzzers, target, tmp_path):
+    """The harness's scenario and reference readers on mutated inputs (fuzz/fuzz_{scenario,reference}.c):
+    no crash or sanitizer finding, every refusal names the file, what is accepted is within bounds."""
+    corpus = tmp_path / "corpus"
+    shutil.copytree(REPO / "fuzz" / "corpus" / target, corpus)
+    start = time.monotonic()
+    proc = subprocess.run([str(fuzzers / f"fuzz_{target}"), f"-runs={READER_RUNS}", "-timeout=5", "-seed=1",
+                           f"-dict={REPO / 'fuzz' / (target + '.dict')}", f"-artifact_prefix={tmp_path}/",
+                           str(corpus)], capture_output=True, text=True)
+    done = [l for l in proc.stderr.splitlines() if l.startswith("Done")]
+    print(f"fuzz_{target}: {done[-1] if done else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
+    assert proc.returncode == 0, f"fuzz_{target} found a problem:\n{proc.stderr[-3000:]}"
+    assert done and done[-1].startswith(f"Done {READER_RUNS} runs"), proc.stderr[-2000:]
 
 
 def _harness(build, flags=""):
