@@ -62,15 +62,37 @@ def st_name(name: str) -> str:
     return name + RENAME_SUFFIX if name.upper() in RESERVED else name
 
 
-def st_literal(value: float) -> str:
-    """An IEC real literal (digits '.' digits, exponent with E) of the exact double."""
-    if not math.isfinite(value):
-        raise UnsupportedOperation(f"constant {value} has no IEC 61131-3 literal")
+# matiec range-checks a real literal with strtof whatever its type (main.hh's `#if (real64_tX ==
+# float)` compares undefined macros, always true), so it refuses 1E300 or 1E-300 in an LREAL; a
+# literal outside this range becomes an exact product of literals inside it.
+MATIEC_LITERAL_RANGE = (2.0 ** -120, 2.0 ** 120)
+POWER_STEP = 120
+
+
+def _decimal(value: float) -> str:
     text = repr(float(value)).upper()
     mantissa, _, exponent = text.partition("E")
     if "." not in mantissa:
         mantissa += ".0"
     return mantissa + (f"E{exponent}" if exponent else "")
+
+
+def st_literal(value: float) -> str:
+    """An IEC real literal (digits '.' digits, exponent with E) of the exact double; outside
+    MATIEC_LITERAL_RANGE, ``(m * 2^s1 * 2^s2 ...)``: each step a power of two, every partial
+    product a normal double, so the product is exactly the value (subnormals included)."""
+    if not math.isfinite(value):
+        raise UnsupportedOperation(f"constant {value} has no IEC 61131-3 literal")
+    low, high = MATIEC_LITERAL_RANGE
+    if value == 0 or low <= abs(value) <= high:
+        return _decimal(value)
+    mantissa, exponent = math.frexp(value)
+    factors = [_decimal(mantissa)]
+    while exponent != 0:
+        step = max(-POWER_STEP, min(POWER_STEP, exponent))
+        factors.append(_decimal(2.0 ** step))
+        exponent -= step
+    return "(" + " * ".join(factors) + ")"
 
 
 def _statement(op: Op, k: Kernel, names: dict, tokens: dict) -> str:
