@@ -4,7 +4,7 @@ and to Structured Text (compiled by matiec), against in-process CasADi on inputs
 0, -0, subnormals, huge values, +-inf and NaN. Agreement: NaN where CasADi has NaN (any sign or
 payload), otherwise the same 64 bits. The ST's tanh is an approximation by design (IEC has none;
 test_plc.py checks it within 1e-13), so functions that use tanh go through the C emitter only.
-    python fuzz/emitters.py --functions 20000 --batch 250 --seed 1 --out /tmp/emfuzz
+    python fuzz/emitters.py --functions 10000 --batch 250 --seed 1 --out /tmp/emfuzz
 (ST part: UW_MATIEC set to matiec's prefix, see codegen/embedded/plc.py; exit 1 on a finding,
 which is written to OUT/findings.json with its function and input.)
 """

@@ -1,6 +1,6 @@
 """The differential fuzzer of the emitters (fuzz/emitters.py), bounded for CI: random SX functions
 over every IR operation, C against in-process CasADi and ST (matiec) against the C, bit for bit.
-Long run: python fuzz/emitters.py --functions 20000 --batch 250 --out /tmp/emfuzz"""
+Long run: python fuzz/emitters.py --functions 10000 --batch 250 --out /tmp/emfuzz"""
 import importlib.util
 import math
 import sys
