@@ -84,3 +84,31 @@ def test_st_literal_outside_matiec_range_is_an_exact_product(value):
     for f in factors[1:]:
         product *= float(f)
     assert product == value and math.copysign(1, product) == math.copysign(1, value), f"{text} = {product!r}"
+
+
+def test_fmax_fmin_ties_and_nan_as_casadi(tmp_path):
+    """The fuzzer's first finding: on a tie of +0 and -0 CasADi's fmax/fmin return x (the C
+    returned y). Every ordered pair of {+0, -0, 1, NaN}, C against CasADi bit for bit."""
+    import ctypes
+
+    import casadi as ca
+    import numpy as np
+
+    import codegen
+    from cbuild import call_flat, casadi_outputs, compile_shared
+    from codegen.export.render import Export, Port, render, write
+
+    require_tools("gcc")
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    f = ca.Function("puma3_ties", [ca.vertcat(a, b)], [ca.vertcat(ca.fmax(a, b), ca.fmin(a, b))], ["x"], ["y"])
+    write(render(codegen.default_setup(), [Export(f, "ties", (Port("x", "-", ""),), (Port("y", "-", ""),))]),
+          tmp_path / "c")
+    (tmp_path / "c" / "CMakeLists.txt").unlink()
+    dll = ctypes.CDLL(str(compile_shared(tmp_path / "c", tmp_path / "libties.so")))
+    values = (0.0, -0.0, 1.0, math.nan)
+    for x in values:
+        for y in values:
+            got, = call_flat(dll, f, [np.array([x, y])])
+            want, = casadi_outputs(f, [np.array([x, y])])
+            same = (np.isnan(got) & np.isnan(want)) | (got.view(np.uint64) == want.view(np.uint64))
+            assert same.all(), f"fmax, fmin of ({x!r}, {y!r}): C {got.tolist()}, CasADi {want.tolist()}"
