@@ -42,8 +42,8 @@ ST_OPS = {
     "sqrt": "SQRT({0})", "log": "LN({0})", "exp": "EXP({0})", "sin": "SIN({0})", "cos": "COS({0})", "tanh": "{tanh}({0})",
     "fabs": "ABS({0}) + {zero}",
     "sign": "SEL({0} < {zero}, SEL({0} > {zero}, {0}, {one}), -{one})",
-    "fmax": "SEL(({0} > {1}) OR ({1} <> {1}), {1}, {0})",
-    "fmin": "SEL(({0} < {1}) OR ({1} <> {1}), {1}, {0})",
+    "fmax": "SEL(({0} < {1}) OR ({0} <> {0}), {0}, {1})",
+    "fmin": "SEL(({0} > {1}) OR ({0} <> {0}), {0}, {1})",
     "lt": "SEL({0} < {1}, {zero}, {one})", "le": "SEL({0} <= {1}, {zero}, {one})",
     "eq": "SEL({0} = {1}, {zero}, {one})", "ne": "SEL({0} <> {1}, {zero}, {one})",
     "not": "SEL({0} = {zero}, {zero}, {one})",
@@ -62,15 +62,37 @@ def st_name(name: str) -> str:
     return name + RENAME_SUFFIX if name.upper() in RESERVED else name
 
 
-def st_literal(value: float) -> str:
-    """An IEC real literal (digits '.' digits, exponent with E) of the exact double."""
-    if not math.isfinite(value):
-        raise UnsupportedOperation(f"constant {value} has no IEC 61131-3 literal")
+# matiec range-checks a real literal with strtof whatever its type (main.hh's `#if (real64_tX ==
+# float)` compares undefined macros, always true), so it refuses 1E300 or 1E-300 in an LREAL; a
+# literal outside this range becomes an exact product of literals inside it.
+MATIEC_LITERAL_RANGE = (2.0 ** -120, 2.0 ** 120)
+POWER_STEP = 120
+
+
+def _decimal(value: float) -> str:
     text = repr(float(value)).upper()
     mantissa, _, exponent = text.partition("E")
     if "." not in mantissa:
         mantissa += ".0"
     return mantissa + (f"E{exponent}" if exponent else "")
+
+
+def st_literal(value: float) -> str:
+    """An IEC real literal (digits '.' digits, exponent with E) of the exact double; outside
+    MATIEC_LITERAL_RANGE, ``(m * 2^s1 * 2^s2 ...)``: each step a power of two, every partial
+    product a normal double, so the product is exactly the value (subnormals included)."""
+    if not math.isfinite(value):
+        raise UnsupportedOperation(f"constant {value} has no IEC 61131-3 literal")
+    low, high = MATIEC_LITERAL_RANGE
+    if value == 0 or low <= abs(value) <= high:
+        return _decimal(value)
+    mantissa, exponent = math.frexp(value)
+    factors = [_decimal(mantissa)]
+    while exponent != 0:
+        step = max(-POWER_STEP, min(POWER_STEP, exponent))
+        factors.append(_decimal(2.0 ** step))
+        exponent -= step
+    return "(" + " * ".join(factors) + ")"
 
 
 def _statement(op: Op, k: Kernel, names: dict, tokens: dict) -> str:
