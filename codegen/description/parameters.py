@@ -153,7 +153,6 @@ def parameters(arm_or_setup) -> tuple[Entry, ...]:
     return entries(arm_or_setup.arm, arm_or_setup.controller)
 
 
-
 def read_runtime(t, n_links: int, fluid) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """``[parameters] runtime = [...]`` (a schema.Table) -> (the arm's entry names, the controller's);
     errors are recorded on the table."""
