@@ -242,7 +242,7 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
         raise UsageError(f"--runs {runs}: at most {MAX_DRAWS} draws per campaign: split it into campaigns of "
                          f"other seeds")
     seed = t.integer("seed", lo=0, hi=2 ** 63 - 1)       # numpy's default_rng takes any such integer
-    n = runs if runs is not None else t.integer("runs", lo=1)
+    n = runs if runs is not None else t.integer("runs", lo=1, hi=2 ** 63)    # bounded by MAX_DRAWS below
     if runs is not None:
         t.has("runs")
     elif n > MAX_DRAWS:

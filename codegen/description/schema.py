@@ -103,7 +103,9 @@ class Table:
             return self.error(key, f"a number{bounds}", value, placeholder)
         given = key in self.data                      # a default (possibly derived) has no magnitude bound
         if not (_in_range(value, hi) if given else math.isfinite(value)):
-            return self.error(key, f"a number{bounds} ({MAGNITUDE})", value, placeholder)
+            finite = isinstance(value, int) or math.isfinite(value)
+            limit = f" ({MAGNITUDE})" if hi is None or abs(hi) <= MAX_MAGNITUDE else ""
+            return self.error(key, f"a {'' if finite else 'finite '}number{bounds}{limit}", value, placeholder)
         value = float(value)
         if lo_eff is not None and (value < lo_eff or (lo_open and lo_eff == lo and value == lo)):
             return self.error(key, f"a number{bounds}", value, placeholder)
