@@ -42,7 +42,7 @@ EDGE_INPUTS = (0.0, -0.0, 1.0, -1.0, 0.5, -2.0, math.pi, 5e-324, -2.225073858507
 BUILDERS = {
     "add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b, "div": lambda a, b: a / b,
     "neg": lambda a: -a, "inv": lambda a: 1 / a, "sq": lambda a: a * a, "twice": lambda a: 2 * a,
-    "sqrt": ca.sqrt, "log": ca.log, "sin": ca.sin, "cos": ca.cos, "tanh": ca.tanh, "fabs": ca.fabs,
+    "sqrt": ca.sqrt, "log": ca.log, "exp": ca.exp, "sin": ca.sin, "cos": ca.cos, "tanh": ca.tanh, "fabs": ca.fabs,
     "sign": ca.sign, "fmax": ca.fmax, "fmin": ca.fmin, "lt": ca.lt, "le": ca.le, "eq": ca.eq, "ne": ca.ne,
     "not": ca.logic_not, "and": ca.logic_and, "or": ca.logic_or, "if_else_zero": lambda a, b: ca.if_else(a, b, 0),
 }

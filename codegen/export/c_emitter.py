@@ -18,10 +18,11 @@ C_OPS = {
     "sqrt": "sqrt{f}({0})", "log": "log{f}({0})", "exp": "exp{f}({0})", "sin": "sin{f}({0})", "cos": "cos{f}({0})", "tanh": "tanh{f}({0})",
     "fabs": "fabs{f}({0})",
     # sign(0) = 0 and sign(NaN) = NaN, as CasADi; fmax/fmin: the non-NaN operand wins, x on a tie
-    # (+0 vs -0: CasADi's fmax(x, y) is glibc's, "x >= y ? x : ..."; not maxsd's y), no libm call
+    # (+0 vs -0: CasADi's fmax(x, y) is glibc's, "x >= y ? x : ..."; not maxsd's y), no libm call; the
+    # NaN test is on y, which is often a constant the compiler folds (fmax(x, 0): one compare)
     "sign": "({0} < {zero}) ? -{one} : (({0} > {zero}) ? {one} : {0})",
-    "fmax": "(({0} < {1}) || ({0} != {0})) ? {1} : {0}",
-    "fmin": "(({0} > {1}) || ({0} != {0})) ? {1} : {0}",
+    "fmax": "(({0} >= {1}) || ({1} != {1})) ? {0} : {1}",
+    "fmin": "(({0} <= {1}) || ({1} != {1})) ? {0} : {1}",
     "lt": "({0} < {1}) ? {one} : {zero}", "le": "({0} <= {1}) ? {one} : {zero}",
     "eq": "({0} == {1}) ? {one} : {zero}", "ne": "({0} != {1}) ? {one} : {zero}",
     "not": "({0} == {zero}) ? {one} : {zero}",

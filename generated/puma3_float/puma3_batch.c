@@ -538,28 +538,28 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r106[l] = (r95[l] <= r105[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r106[l] = 2.0f * r106[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r95[l]) || (r99[l] != r99[l])) ? r95[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] >= r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = sqrtf(r99[l]); }
   for (int l = 0; l < 4; ++l) { r107[l] = 1e-20f; }
   for (int l = 0; l < 4; ++l) { r99[l] = r99[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = r97[l] - r106[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = 1e-24f; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r100[l] < r99[l]) || (r100[l] != r100[l])) ? r99[l] : r100[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r100[l] >= r99[l]) || (r99[l] != r99[l])) ? r100[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r108[l] = r106[l] / r108[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] / r106[l]; }
-  for (int l = 0; l < 4; ++l) { r106[l] = ((r108[l] < r103[l]) || (r108[l] != r108[l])) ? r103[l] : r108[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r108[l] >= r103[l]) || (r103[l] != r103[l])) ? r108[l] : r103[l]; }
   for (int l = 0; l < 4; ++l) { r106[l] = (r104[l] != 0.0f) ? r106[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r104[l] = (r104[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r103[l]) || (r108[l] != r108[l])) ? r103[l] : r108[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] <= r103[l]) || (r103[l] != r103[l])) ? r108[l] : r103[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = (r104[l] != 0.0f) ? r108[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r106[l] = r106[l] + r104[l]; }
-  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] < r95[l]) || (r106[l] != r106[l])) ? r95[l] : r106[l]; }
-  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] > r16[l]) || (r106[l] != r106[l])) ? r16[l] : r106[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] >= r95[l]) || (r95[l] != r95[l])) ? r106[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r106[l] = ((r106[l] <= r16[l]) || (r16[l] != r16[l])) ? r106[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r104[l] = r106[l] * r106[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r106[l] * r104[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] < r95[l]) || (r108[l] != r108[l])) ? r95[l] : r108[l]; }
-  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] > r16[l]) || (r108[l] != r108[l])) ? r16[l] : r108[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] >= r95[l]) || (r95[l] != r95[l])) ? r108[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r108[l] = ((r108[l] <= r16[l]) || (r16[l] != r16[l])) ? r108[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r109[l] = r108[l] * r108[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r108[l] * r109[l]; }
   for (int l = 0; l < 4; ++l) { r103[l] = r103[l] - r110[l]; }
@@ -578,7 +578,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r118[l] = r105[l] + r118[l]; }
   for (int l = 0; l < 4; ++l) { r118[l] = r117[l] * r118[l]; }
   for (int l = 0; l < 4; ++l) { r118[l] = r101[l] + r118[l]; }
-  for (int l = 0; l < 4; ++l) { r118[l] = ((r118[l] < r95[l]) || (r118[l] != r118[l])) ? r95[l] : r118[l]; }
+  for (int l = 0; l < 4; ++l) { r118[l] = ((r118[l] >= r95[l]) || (r95[l] != r95[l])) ? r118[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r118[l] = sqrtf(r118[l]); }
   for (int l = 0; l < 4; ++l) { r118[l] = r115[l] * r118[l]; }
   for (int l = 0; l < 4; ++l) { r119[l] = r118[l] * r117[l]; }
@@ -589,7 +589,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r122[l] = r105[l] + r122[l]; }
   for (int l = 0; l < 4; ++l) { r122[l] = r121[l] * r122[l]; }
   for (int l = 0; l < 4; ++l) { r122[l] = r101[l] + r122[l]; }
-  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] < r95[l]) || (r122[l] != r122[l])) ? r95[l] : r122[l]; }
+  for (int l = 0; l < 4; ++l) { r122[l] = ((r122[l] >= r95[l]) || (r95[l] != r95[l])) ? r122[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r122[l] = sqrtf(r122[l]); }
   for (int l = 0; l < 4; ++l) { r115[l] = r115[l] * r122[l]; }
   for (int l = 0; l < 4; ++l) { r122[l] = r115[l] * r121[l]; }
@@ -603,7 +603,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r125[l] = r105[l] + r125[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r124[l] * r125[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = r101[l] + r125[l]; }
-  for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] < r95[l]) || (r125[l] != r125[l])) ? r95[l] : r125[l]; }
+  for (int l = 0; l < 4; ++l) { r125[l] = ((r125[l] >= r95[l]) || (r95[l] != r95[l])) ? r125[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r125[l] = sqrtf(r125[l]); }
   for (int l = 0; l < 4; ++l) { r125[l] = r123[l] * r125[l]; }
   for (int l = 0; l < 4; ++l) { r126[l] = r125[l] * r124[l]; }
@@ -615,7 +615,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r105[l] = r105[l] + r124[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r121[l] * r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r101[l] + r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] < r95[l]) || (r105[l] != r105[l])) ? r95[l] : r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] >= r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = sqrtf(r105[l]); }
   for (int l = 0; l < 4; ++l) { r123[l] = r123[l] * r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r123[l] * r121[l]; }
@@ -628,14 +628,14 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r100[l] = sqrtf(r100[l]); }
   for (int l = 0; l < 4; ++l) { r128[l] = r16[l] * r100[l]; }
   for (int l = 0; l < 4; ++l) { r129[l] = 1e-12f; }
-  for (int l = 0; l < 4; ++l) { r100[l] = ((r100[l] < r129[l]) || (r100[l] != r100[l])) ? r129[l] : r100[l]; }
+  for (int l = 0; l < 4; ++l) { r100[l] = ((r100[l] >= r129[l]) || (r129[l] != r129[l])) ? r100[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r130[l] = r97[l] / r100[l]; }
   for (int l = 0; l < 4; ++l) { r128[l] = r128[l] - r130[l]; }
   for (int l = 0; l < 4; ++l) { r131[l] = 0.8636f; }
   for (int l = 0; l < 4; ++l) { r97[l] = r131[l] * r97[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r101[l] - r97[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r111[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] < r95[l]) || (r97[l] != r97[l])) ? r95[l] : r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] >= r95[l]) || (r95[l] != r95[l])) ? r97[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r111[l] = sqrtf(r97[l]); }
   for (int l = 0; l < 4; ++l) { r97[l] = r111[l] * r97[l]; }
@@ -646,11 +646,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r133[l] = r133[l] / r100[l]; }
   for (int l = 0; l < 4; ++l) { r134[l] = r133[l] * r133[l]; }
   for (int l = 0; l < 4; ++l) { r135[l] = r102[l] - r134[l]; }
-  for (int l = 0; l < 4; ++l) { r135[l] = ((r135[l] < r95[l]) || (r135[l] != r135[l])) ? r95[l] : r135[l]; }
+  for (int l = 0; l < 4; ++l) { r135[l] = ((r135[l] >= r95[l]) || (r95[l] != r95[l])) ? r135[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r135[l] = sqrtf(r135[l]); }
   for (int l = 0; l < 4; ++l) { r136[l] = -r130[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = ((r135[l] < r136[l]) || (r135[l] != r135[l])) ? r136[l] : r135[l]; }
-  for (int l = 0; l < 4; ++l) { r137[l] = ((r137[l] > r128[l]) || (r137[l] != r137[l])) ? r128[l] : r137[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = ((r135[l] >= r136[l]) || (r136[l] != r136[l])) ? r135[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r137[l] = ((r137[l] <= r128[l]) || (r128[l] != r128[l])) ? r137[l] : r128[l]; }
   for (int l = 0; l < 4; ++l) { r138[l] = (r135[l] <= r136[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r101[l] = r101[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r139[l] = sqrtf(r101[l]); }
@@ -661,7 +661,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r143[l] = 0.01002004008016032f; }
   for (int l = 0; l < 4; ++l) { r133[l] = fabsf(r133[l]); }
-  for (int l = 0; l < 4; ++l) { r133[l] = ((r143[l] < r133[l]) || (r143[l] != r143[l])) ? r133[l] : r143[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = ((r143[l] >= r133[l]) || (r133[l] != r133[l])) ? r143[l] : r133[l]; }
   for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] != 0.0f) ? r133[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r141[l]; }
   for (int l = 0; l < 4; ++l) { r138[l] = (r138[l] != 0.0f) ? r142[l] : 0.0f; }
@@ -671,8 +671,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r142[l] = r137[l] * r138[l]; }
   for (int l = 0; l < 4; ++l) { r132[l] = r132[l] - r142[l]; }
   for (int l = 0; l < 4; ++l) { r135[l] = -r135[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r135[l] < r136[l]) || (r135[l] != r135[l])) ? r136[l] : r135[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r128[l]) || (r142[l] != r142[l])) ? r128[l] : r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r135[l] >= r136[l]) || (r136[l] != r136[l])) ? r135[l] : r136[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] <= r128[l]) || (r128[l] != r128[l])) ? r142[l] : r128[l]; }
   for (int l = 0; l < 4; ++l) { r141[l] = (r135[l] <= r136[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r144[l] = (r141[l] != 0.0f) ? r139[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r141[l] = (r141[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -938,26 +938,26 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r81[l] = r136[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
   for (int l = 0; l < 4; ++l) { r121[l] = (r95[l] <= r81[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] < r95[l]) || (r81[l] != r81[l])) ? r95[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] >= r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = sqrtf(r81[l]); }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = ((r115[l] < r99[l]) || (r115[l] != r115[l])) ? r99[l] : r115[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r115[l] >= r99[l]) || (r99[l] != r99[l])) ? r115[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r145[l] = r81[l] / r145[l]; }
   for (int l = 0; l < 4; ++l) { r145[l] = -r145[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r136[l] / r81[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = -r81[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = ((r145[l] < r81[l]) || (r145[l] != r145[l])) ? r81[l] : r145[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r145[l] >= r81[l]) || (r81[l] != r81[l])) ? r145[l] : r81[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = (r121[l] != 0.0f) ? r69[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r121[l] = (r121[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] > r81[l]) || (r145[l] != r145[l])) ? r81[l] : r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] <= r81[l]) || (r81[l] != r81[l])) ? r145[l] : r81[l]; }
   for (int l = 0; l < 4; ++l) { r121[l] = (r121[l] != 0.0f) ? r145[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r121[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] < r95[l]) || (r69[l] != r69[l])) ? r95[l] : r69[l]; }
-  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] > r16[l]) || (r69[l] != r69[l])) ? r16[l] : r69[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] >= r95[l]) || (r95[l] != r95[l])) ? r69[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r69[l] <= r16[l]) || (r16[l] != r16[l])) ? r69[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r121[l] = r69[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r121[l] = r69[l] * r121[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] < r95[l]) || (r145[l] != r145[l])) ? r95[l] : r145[l]; }
-  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] > r16[l]) || (r145[l] != r145[l])) ? r16[l] : r145[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] >= r95[l]) || (r95[l] != r95[l])) ? r145[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r145[l] = ((r145[l] <= r16[l]) || (r16[l] != r16[l])) ? r145[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r121[l] = r121[l] - r81[l]; }
@@ -969,7 +969,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r97[l] = r116[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r97[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r77[l] = ((r77[l] < r95[l]) || (r77[l] != r77[l])) ? r95[l] : r77[l]; }
+  for (int l = 0; l < 4; ++l) { r77[l] = ((r77[l] >= r95[l]) || (r95[l] != r95[l])) ? r77[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = sqrtf(r77[l]); }
   for (int l = 0; l < 4; ++l) { r77[l] = r94[l] * r77[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] * r97[l]; }
@@ -977,7 +977,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r145[l] = r120[l] * r145[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r145[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r145[l] * r97[l]; }
-  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] < r95[l]) || (r97[l] != r97[l])) ? r95[l] : r97[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r97[l] >= r95[l]) || (r95[l] != r95[l])) ? r97[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = sqrtf(r97[l]); }
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r97[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r94[l] * r145[l]; }
@@ -989,7 +989,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r97[l] = r69[l] + r97[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r97[l] * r105[l]; }
-  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] < r95[l]) || (r105[l] != r105[l])) ? r95[l] : r105[l]; }
+  for (int l = 0; l < 4; ++l) { r105[l] = ((r105[l] >= r95[l]) || (r95[l] != r95[l])) ? r105[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = sqrtf(r105[l]); }
   for (int l = 0; l < 4; ++l) { r105[l] = r145[l] * r105[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = r105[l] * r97[l]; }
@@ -999,7 +999,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] + r94[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r115[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = r69[l] * r94[l]; }
-  for (int l = 0; l < 4; ++l) { r94[l] = ((r94[l] < r95[l]) || (r94[l] != r94[l])) ? r95[l] : r94[l]; }
+  for (int l = 0; l < 4; ++l) { r94[l] = ((r94[l] >= r95[l]) || (r95[l] != r95[l])) ? r94[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = sqrtf(r94[l]); }
   for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r69[l]; }
@@ -1010,13 +1010,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r145[l] = 19.7604f; }
   for (int l = 0; l < 4; ++l) { r115[l] = sqrtf(r115[l]); }
   for (int l = 0; l < 4; ++l) { r69[l] = r16[l] * r115[l]; }
-  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] < r95[l]) || (r81[l] != r81[l])) ? r95[l] : r81[l]; }
+  for (int l = 0; l < 4; ++l) { r81[l] = ((r81[l] >= r95[l]) || (r95[l] != r95[l])) ? r81[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r94[l] = sqrtf(r81[l]); }
   for (int l = 0; l < 4; ++l) { r81[l] = r94[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r69[l] * r81[l]; }
   for (int l = 0; l < 4; ++l) { r105[l] = 0.008350033400133601f; }
-  for (int l = 0; l < 4; ++l) { r97[l] = ((r105[l] > r69[l]) || (r105[l] != r105[l])) ? r69[l] : r105[l]; }
+  for (int l = 0; l < 4; ++l) { r97[l] = ((r105[l] <= r69[l]) || (r69[l] != r69[l])) ? r105[l] : r69[l]; }
   for (int l = 0; l < 4; ++l) { r126[l] = (r69[l] <= r105[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r94[l] = (r126[l] != 0.0f) ? r94[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r126[l] = (r126[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -1027,11 +1027,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r94[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] - r97[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = 1e-30f; }
-  for (int l = 0; l < 4; ++l) { r69[l] = ((r95[l] > r69[l]) || (r95[l] != r95[l])) ? r69[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r69[l] = ((r95[l] <= r69[l]) || (r69[l] != r69[l])) ? r95[l] : r69[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r97[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r81[l] + r69[l]; }
   for (int l = 0; l < 4; ++l) { r81[l] = r145[l] * r81[l]; }
-  for (int l = 0; l < 4; ++l) { r115[l] = ((r115[l] < r129[l]) || (r115[l] != r115[l])) ? r129[l] : r115[l]; }
+  for (int l = 0; l < 4; ++l) { r115[l] = ((r115[l] >= r129[l]) || (r129[l] != r129[l])) ? r115[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = 1.0f / r115[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] * r69[l]; }
   for (int l = 0; l < 4; ++l) { r69[l] = r69[l] / r115[l]; }
@@ -1461,26 +1461,26 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r158[l] = (r95[l] <= r157[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r158[l] = 2.0f * r158[l]; }
   for (int l = 0; l < 4; ++l) { r158[l] = r158[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] < r95[l]) || (r152[l] != r152[l])) ? r95[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] >= r95[l]) || (r95[l] != r95[l])) ? r152[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r152[l] = sqrtf(r152[l]); }
   for (int l = 0; l < 4; ++l) { r152[l] = r152[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r158[l] = r158[l] * r152[l]; }
   for (int l = 0; l < 4; ++l) { r158[l] = r150[l] - r158[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r153[l] < r99[l]) || (r153[l] != r153[l])) ? r99[l] : r153[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r153[l] >= r99[l]) || (r99[l] != r99[l])) ? r153[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r152[l] = r158[l] / r152[l]; }
   for (int l = 0; l < 4; ++l) { r155[l] = r155[l] / r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = ((r152[l] < r155[l]) || (r152[l] != r152[l])) ? r155[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r152[l] >= r155[l]) || (r155[l] != r155[l])) ? r152[l] : r155[l]; }
   for (int l = 0; l < 4; ++l) { r158[l] = (r156[l] != 0.0f) ? r158[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r156[l] = (r156[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] > r155[l]) || (r152[l] != r152[l])) ? r155[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] <= r155[l]) || (r155[l] != r155[l])) ? r152[l] : r155[l]; }
   for (int l = 0; l < 4; ++l) { r156[l] = (r156[l] != 0.0f) ? r152[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r158[l] = r158[l] + r156[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] < r95[l]) || (r158[l] != r158[l])) ? r95[l] : r158[l]; }
-  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] > r16[l]) || (r158[l] != r158[l])) ? r16[l] : r158[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] >= r95[l]) || (r95[l] != r95[l])) ? r158[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r158[l] = ((r158[l] <= r16[l]) || (r16[l] != r16[l])) ? r158[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r156[l] = r158[l] * r158[l]; }
   for (int l = 0; l < 4; ++l) { r155[l] = r158[l] * r156[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] < r95[l]) || (r152[l] != r152[l])) ? r95[l] : r152[l]; }
-  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] > r16[l]) || (r152[l] != r152[l])) ? r16[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] >= r95[l]) || (r95[l] != r95[l])) ? r152[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r152[l] = ((r152[l] <= r16[l]) || (r16[l] != r16[l])) ? r152[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r159[l] = r152[l] * r152[l]; }
   for (int l = 0; l < 4; ++l) { r160[l] = r152[l] * r159[l]; }
   for (int l = 0; l < 4; ++l) { r155[l] = r155[l] - r160[l]; }
@@ -1495,7 +1495,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r164[l] = r157[l] + r164[l]; }
   for (int l = 0; l < 4; ++l) { r164[l] = r163[l] * r164[l]; }
   for (int l = 0; l < 4; ++l) { r164[l] = r154[l] + r164[l]; }
-  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] < r95[l]) || (r164[l] != r164[l])) ? r95[l] : r164[l]; }
+  for (int l = 0; l < 4; ++l) { r164[l] = ((r164[l] >= r95[l]) || (r95[l] != r95[l])) ? r164[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r164[l] = sqrtf(r164[l]); }
   for (int l = 0; l < 4; ++l) { r164[l] = r162[l] * r164[l]; }
   for (int l = 0; l < 4; ++l) { r165[l] = r164[l] * r163[l]; }
@@ -1505,7 +1505,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r167[l] = r157[l] + r167[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = r166[l] * r167[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = r154[l] + r167[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] < r95[l]) || (r167[l] != r167[l])) ? r95[l] : r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] >= r95[l]) || (r95[l] != r95[l])) ? r167[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = sqrtf(r167[l]); }
   for (int l = 0; l < 4; ++l) { r162[l] = r162[l] * r167[l]; }
   for (int l = 0; l < 4; ++l) { r167[l] = r162[l] * r166[l]; }
@@ -1519,7 +1519,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r170[l] = r157[l] + r170[l]; }
   for (int l = 0; l < 4; ++l) { r170[l] = r169[l] * r170[l]; }
   for (int l = 0; l < 4; ++l) { r170[l] = r154[l] + r170[l]; }
-  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] < r95[l]) || (r170[l] != r170[l])) ? r95[l] : r170[l]; }
+  for (int l = 0; l < 4; ++l) { r170[l] = ((r170[l] >= r95[l]) || (r95[l] != r95[l])) ? r170[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r170[l] = sqrtf(r170[l]); }
   for (int l = 0; l < 4; ++l) { r170[l] = r168[l] * r170[l]; }
   for (int l = 0; l < 4; ++l) { r171[l] = r170[l] * r169[l]; }
@@ -1531,7 +1531,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r157[l] = r157[l] + r169[l]; }
   for (int l = 0; l < 4; ++l) { r157[l] = r166[l] * r157[l]; }
   for (int l = 0; l < 4; ++l) { r157[l] = r154[l] + r157[l]; }
-  for (int l = 0; l < 4; ++l) { r157[l] = ((r157[l] < r95[l]) || (r157[l] != r157[l])) ? r95[l] : r157[l]; }
+  for (int l = 0; l < 4; ++l) { r157[l] = ((r157[l] >= r95[l]) || (r95[l] != r95[l])) ? r157[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r157[l] = sqrtf(r157[l]); }
   for (int l = 0; l < 4; ++l) { r168[l] = r168[l] * r157[l]; }
   for (int l = 0; l < 4; ++l) { r157[l] = r168[l] * r166[l]; }
@@ -1541,13 +1541,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r166[l] = (r161[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r153[l] = sqrtf(r153[l]); }
   for (int l = 0; l < 4; ++l) { r169[l] = r16[l] * r153[l]; }
-  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] < r129[l]) || (r153[l] != r153[l])) ? r129[l] : r153[l]; }
+  for (int l = 0; l < 4; ++l) { r153[l] = ((r153[l] >= r129[l]) || (r129[l] != r129[l])) ? r153[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r172[l] = r150[l] / r153[l]; }
   for (int l = 0; l < 4; ++l) { r169[l] = r169[l] - r172[l]; }
   for (int l = 0; l < 4; ++l) { r150[l] = r131[l] * r150[l]; }
   for (int l = 0; l < 4; ++l) { r150[l] = r154[l] - r150[l]; }
   for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r160[l]; }
-  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] < r95[l]) || (r150[l] != r150[l])) ? r95[l] : r150[l]; }
+  for (int l = 0; l < 4; ++l) { r150[l] = ((r150[l] >= r95[l]) || (r95[l] != r95[l])) ? r150[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r150[l] = r150[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r160[l] = sqrtf(r150[l]); }
   for (int l = 0; l < 4; ++l) { r150[l] = r160[l] * r150[l]; }
@@ -1558,11 +1558,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r174[l] = r174[l] / r153[l]; }
   for (int l = 0; l < 4; ++l) { r175[l] = r174[l] * r174[l]; }
   for (int l = 0; l < 4; ++l) { r176[l] = r102[l] - r175[l]; }
-  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] < r95[l]) || (r176[l] != r176[l])) ? r95[l] : r176[l]; }
+  for (int l = 0; l < 4; ++l) { r176[l] = ((r176[l] >= r95[l]) || (r95[l] != r95[l])) ? r176[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r176[l] = sqrtf(r176[l]); }
   for (int l = 0; l < 4; ++l) { r177[l] = -r172[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = ((r176[l] < r177[l]) || (r176[l] != r176[l])) ? r177[l] : r176[l]; }
-  for (int l = 0; l < 4; ++l) { r178[l] = ((r178[l] > r169[l]) || (r178[l] != r178[l])) ? r169[l] : r178[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = ((r176[l] >= r177[l]) || (r177[l] != r177[l])) ? r176[l] : r177[l]; }
+  for (int l = 0; l < 4; ++l) { r178[l] = ((r178[l] <= r169[l]) || (r169[l] != r169[l])) ? r178[l] : r169[l]; }
   for (int l = 0; l < 4; ++l) { r179[l] = (r176[l] <= r177[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r154[l] = r154[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r180[l] = sqrtf(r154[l]); }
@@ -1572,7 +1572,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r183[l] = (r182[l] != 0.0f) ? r160[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r174[l] = fabsf(r174[l]); }
-  for (int l = 0; l < 4; ++l) { r174[l] = ((r143[l] < r174[l]) || (r143[l] != r143[l])) ? r174[l] : r143[l]; }
+  for (int l = 0; l < 4; ++l) { r174[l] = ((r143[l] >= r174[l]) || (r174[l] != r174[l])) ? r143[l] : r174[l]; }
   for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] != 0.0f) ? r174[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r183[l] = r183[l] + r182[l]; }
   for (int l = 0; l < 4; ++l) { r179[l] = (r179[l] != 0.0f) ? r183[l] : 0.0f; }
@@ -1582,8 +1582,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r183[l] = r178[l] * r179[l]; }
   for (int l = 0; l < 4; ++l) { r173[l] = r173[l] - r183[l]; }
   for (int l = 0; l < 4; ++l) { r176[l] = -r176[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = ((r176[l] < r177[l]) || (r176[l] != r176[l])) ? r177[l] : r176[l]; }
-  for (int l = 0; l < 4; ++l) { r183[l] = ((r183[l] > r169[l]) || (r183[l] != r183[l])) ? r169[l] : r183[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = ((r176[l] >= r177[l]) || (r177[l] != r177[l])) ? r176[l] : r177[l]; }
+  for (int l = 0; l < 4; ++l) { r183[l] = ((r183[l] <= r169[l]) || (r169[l] != r169[l])) ? r183[l] : r169[l]; }
   for (int l = 0; l < 4; ++l) { r182[l] = (r176[l] <= r177[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r184[l] = (r182[l] != 0.0f) ? r180[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r182[l] = (r182[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -1836,26 +1836,26 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r147[l] = r136[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = -r147[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = (r95[l] <= r147[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] < r95[l]) || (r147[l] != r147[l])) ? r95[l] : r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] >= r95[l]) || (r95[l] != r95[l])) ? r147[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = sqrtf(r147[l]); }
   for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r149[l] < r99[l]) || (r149[l] != r149[l])) ? r99[l] : r149[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r149[l] >= r99[l]) || (r99[l] != r99[l])) ? r149[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r147[l] / r46[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = -r46[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r136[l] / r147[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = -r147[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = ((r46[l] < r147[l]) || (r46[l] != r46[l])) ? r147[l] : r46[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r46[l] >= r147[l]) || (r147[l] != r147[l])) ? r46[l] : r147[l]; }
   for (int l = 0; l < 4; ++l) { r166[l] = (r77[l] != 0.0f) ? r166[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] > r147[l]) || (r46[l] != r46[l])) ? r147[l] : r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] <= r147[l]) || (r147[l] != r147[l])) ? r46[l] : r147[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = (r77[l] != 0.0f) ? r46[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r77[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] < r95[l]) || (r166[l] != r166[l])) ? r95[l] : r166[l]; }
-  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] > r16[l]) || (r166[l] != r166[l])) ? r16[l] : r166[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] >= r95[l]) || (r95[l] != r95[l])) ? r166[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r166[l] = ((r166[l] <= r16[l]) || (r16[l] != r16[l])) ? r166[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r166[l] * r166[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r166[l] * r77[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] < r95[l]) || (r46[l] != r46[l])) ? r95[l] : r46[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] > r16[l]) || (r46[l] != r46[l])) ? r16[l] : r46[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] >= r95[l]) || (r95[l] != r95[l])) ? r46[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r46[l] <= r16[l]) || (r16[l] != r16[l])) ? r46[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r147[l]; }
   for (int l = 0; l < 4; ++l) { r77[l] = r77[l] - r147[l]; }
@@ -1866,7 +1866,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r70[l] = r116[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r140[l] = r70[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r140[l] = r70[l] * r140[l]; }
-  for (int l = 0; l < 4; ++l) { r140[l] = ((r140[l] < r95[l]) || (r140[l] != r140[l])) ? r95[l] : r140[l]; }
+  for (int l = 0; l < 4; ++l) { r140[l] = ((r140[l] >= r95[l]) || (r95[l] != r95[l])) ? r140[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r140[l] = sqrtf(r140[l]); }
   for (int l = 0; l < 4; ++l) { r140[l] = r42[l] * r140[l]; }
   for (int l = 0; l < 4; ++l) { r140[l] = r140[l] * r70[l]; }
@@ -1874,7 +1874,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r46[l] = r120[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] < r95[l]) || (r70[l] != r70[l])) ? r95[l] : r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] >= r95[l]) || (r95[l] != r95[l])) ? r70[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = sqrtf(r70[l]); }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r46[l]; }
@@ -1886,7 +1886,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r70[l] = r166[l] + r70[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r70[l] * r51[l]; }
-  for (int l = 0; l < 4; ++l) { r51[l] = ((r51[l] < r95[l]) || (r51[l] != r51[l])) ? r95[l] : r51[l]; }
+  for (int l = 0; l < 4; ++l) { r51[l] = ((r51[l] >= r95[l]) || (r95[l] != r95[l])) ? r51[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = sqrtf(r51[l]); }
   for (int l = 0; l < 4; ++l) { r51[l] = r46[l] * r51[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = r51[l] * r70[l]; }
@@ -1896,7 +1896,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r166[l] = r166[l] + r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r166[l] * r149[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r166[l] * r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] < r95[l]) || (r42[l] != r42[l])) ? r95[l] : r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] >= r95[l]) || (r95[l] != r95[l])) ? r42[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = sqrtf(r42[l]); }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r166[l]; }
@@ -1906,12 +1906,12 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r161[l] = (r161[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r149[l] = sqrtf(r149[l]); }
   for (int l = 0; l < 4; ++l) { r46[l] = r16[l] * r149[l]; }
-  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] < r95[l]) || (r147[l] != r147[l])) ? r95[l] : r147[l]; }
+  for (int l = 0; l < 4; ++l) { r147[l] = ((r147[l] >= r95[l]) || (r95[l] != r95[l])) ? r147[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r166[l] = sqrtf(r147[l]); }
   for (int l = 0; l < 4; ++l) { r147[l] = r166[l] * r147[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r46[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = ((r105[l] > r46[l]) || (r105[l] != r105[l])) ? r46[l] : r105[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = ((r105[l] <= r46[l]) || (r46[l] != r46[l])) ? r105[l] : r46[l]; }
   for (int l = 0; l < 4; ++l) { r51[l] = (r46[l] <= r105[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r166[l] = (r51[l] != 0.0f) ? r166[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r51[l] = (r51[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -1921,11 +1921,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r166[l] = r166[l] * r51[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r42[l] * r166[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r147[l] - r42[l]; }
-  for (int l = 0; l < 4; ++l) { r46[l] = ((r95[l] > r46[l]) || (r95[l] != r95[l])) ? r46[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r46[l] = ((r95[l] <= r46[l]) || (r46[l] != r46[l])) ? r95[l] : r46[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r97[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r147[l] + r46[l]; }
   for (int l = 0; l < 4; ++l) { r147[l] = r145[l] * r147[l]; }
-  for (int l = 0; l < 4; ++l) { r149[l] = ((r149[l] < r129[l]) || (r149[l] != r149[l])) ? r129[l] : r149[l]; }
+  for (int l = 0; l < 4; ++l) { r149[l] = ((r149[l] >= r129[l]) || (r129[l] != r129[l])) ? r149[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = 1.0f / r149[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r46[l]; }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] / r149[l]; }
@@ -2389,26 +2389,26 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r165[l] = (r95[l] <= r133[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r165[l] = 2.0f * r165[l]; }
   for (int l = 0; l < 4; ++l) { r165[l] = r165[l] - r27[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r95[l]) || (r142[l] != r142[l])) ? r95[l] : r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] >= r95[l]) || (r95[l] != r95[l])) ? r142[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r142[l] = sqrtf(r142[l]); }
   for (int l = 0; l < 4; ++l) { r142[l] = r142[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r165[l] = r165[l] * r142[l]; }
   for (int l = 0; l < 4; ++l) { r165[l] = r148[l] - r165[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r144[l] < r99[l]) || (r144[l] != r144[l])) ? r99[l] : r144[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r144[l] >= r99[l]) || (r99[l] != r99[l])) ? r144[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r142[l] = r165[l] / r142[l]; }
   for (int l = 0; l < 4; ++l) { r139[l] = r139[l] / r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = ((r142[l] < r139[l]) || (r142[l] != r142[l])) ? r139[l] : r142[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r142[l] >= r139[l]) || (r139[l] != r139[l])) ? r142[l] : r139[l]; }
   for (int l = 0; l < 4; ++l) { r165[l] = (r128[l] != 0.0f) ? r165[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r128[l] = (r128[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r139[l]) || (r142[l] != r142[l])) ? r139[l] : r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] <= r139[l]) || (r139[l] != r139[l])) ? r142[l] : r139[l]; }
   for (int l = 0; l < 4; ++l) { r128[l] = (r128[l] != 0.0f) ? r142[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r165[l] = r165[l] + r128[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] < r95[l]) || (r165[l] != r165[l])) ? r95[l] : r165[l]; }
-  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] > r16[l]) || (r165[l] != r165[l])) ? r16[l] : r165[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] >= r95[l]) || (r95[l] != r95[l])) ? r165[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r165[l] = ((r165[l] <= r16[l]) || (r16[l] != r16[l])) ? r165[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r128[l] = r165[l] * r165[l]; }
   for (int l = 0; l < 4; ++l) { r139[l] = r165[l] * r128[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] < r95[l]) || (r142[l] != r142[l])) ? r95[l] : r142[l]; }
-  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] > r16[l]) || (r142[l] != r142[l])) ? r16[l] : r142[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] >= r95[l]) || (r95[l] != r95[l])) ? r142[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r142[l] = ((r142[l] <= r16[l]) || (r16[l] != r16[l])) ? r142[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r27[l] = r142[l] * r142[l]; }
   for (int l = 0; l < 4; ++l) { r25[l] = r142[l] * r27[l]; }
   for (int l = 0; l < 4; ++l) { r139[l] = r139[l] - r25[l]; }
@@ -2423,7 +2423,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r42[l] = r133[l] + r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r149[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = r111[l] + r42[l]; }
-  for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] < r95[l]) || (r42[l] != r42[l])) ? r95[l] : r42[l]; }
+  for (int l = 0; l < 4; ++l) { r42[l] = ((r42[l] >= r95[l]) || (r95[l] != r95[l])) ? r42[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r42[l] = sqrtf(r42[l]); }
   for (int l = 0; l < 4; ++l) { r42[l] = r46[l] * r42[l]; }
   for (int l = 0; l < 4; ++l) { r166[l] = r42[l] * r149[l]; }
@@ -2433,7 +2433,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r70[l] = r133[l] + r70[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r51[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r111[l] + r70[l]; }
-  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] < r95[l]) || (r70[l] != r70[l])) ? r95[l] : r70[l]; }
+  for (int l = 0; l < 4; ++l) { r70[l] = ((r70[l] >= r95[l]) || (r95[l] != r95[l])) ? r70[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = sqrtf(r70[l]); }
   for (int l = 0; l < 4; ++l) { r46[l] = r46[l] * r70[l]; }
   for (int l = 0; l < 4; ++l) { r70[l] = r46[l] * r51[l]; }
@@ -2447,7 +2447,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r185[l] = r133[l] + r185[l]; }
   for (int l = 0; l < 4; ++l) { r185[l] = r52[l] * r185[l]; }
   for (int l = 0; l < 4; ++l) { r185[l] = r111[l] + r185[l]; }
-  for (int l = 0; l < 4; ++l) { r185[l] = ((r185[l] < r95[l]) || (r185[l] != r185[l])) ? r95[l] : r185[l]; }
+  for (int l = 0; l < 4; ++l) { r185[l] = ((r185[l] >= r95[l]) || (r95[l] != r95[l])) ? r185[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r185[l] = sqrtf(r185[l]); }
   for (int l = 0; l < 4; ++l) { r185[l] = r150[l] * r185[l]; }
   for (int l = 0; l < 4; ++l) { r164[l] = r185[l] * r52[l]; }
@@ -2459,7 +2459,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r133[l] = r133[l] + r52[l]; }
   for (int l = 0; l < 4; ++l) { r133[l] = r51[l] * r133[l]; }
   for (int l = 0; l < 4; ++l) { r133[l] = r111[l] + r133[l]; }
-  for (int l = 0; l < 4; ++l) { r133[l] = ((r133[l] < r95[l]) || (r133[l] != r133[l])) ? r95[l] : r133[l]; }
+  for (int l = 0; l < 4; ++l) { r133[l] = ((r133[l] >= r95[l]) || (r95[l] != r95[l])) ? r133[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r133[l] = sqrtf(r133[l]); }
   for (int l = 0; l < 4; ++l) { r150[l] = r150[l] * r133[l]; }
   for (int l = 0; l < 4; ++l) { r133[l] = r150[l] * r51[l]; }
@@ -2469,13 +2469,13 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r51[l] = (r112[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r144[l] = sqrtf(r144[l]); }
   for (int l = 0; l < 4; ++l) { r52[l] = r16[l] * r144[l]; }
-  for (int l = 0; l < 4; ++l) { r144[l] = ((r144[l] < r129[l]) || (r144[l] != r144[l])) ? r129[l] : r144[l]; }
+  for (int l = 0; l < 4; ++l) { r144[l] = ((r144[l] >= r129[l]) || (r129[l] != r129[l])) ? r144[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r168[l] = r148[l] / r144[l]; }
   for (int l = 0; l < 4; ++l) { r52[l] = r52[l] - r168[l]; }
   for (int l = 0; l < 4; ++l) { r131[l] = r131[l] * r148[l]; }
   for (int l = 0; l < 4; ++l) { r131[l] = r111[l] - r131[l]; }
   for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r25[l]; }
-  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] < r95[l]) || (r131[l] != r131[l])) ? r95[l] : r131[l]; }
+  for (int l = 0; l < 4; ++l) { r131[l] = ((r131[l] >= r95[l]) || (r95[l] != r95[l])) ? r131[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r131[l] = r131[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r25[l] = sqrtf(r131[l]); }
   for (int l = 0; l < 4; ++l) { r131[l] = r25[l] * r131[l]; }
@@ -2486,11 +2486,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r170[l] = r170[l] / r144[l]; }
   for (int l = 0; l < 4; ++l) { r162[l] = r170[l] * r170[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = r102[l] - r162[l]; }
-  for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] < r95[l]) || (r102[l] != r102[l])) ? r95[l] : r102[l]; }
+  for (int l = 0; l < 4; ++l) { r102[l] = ((r102[l] >= r95[l]) || (r95[l] != r95[l])) ? r102[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = sqrtf(r102[l]); }
   for (int l = 0; l < 4; ++l) { r152[l] = -r168[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = ((r102[l] < r152[l]) || (r102[l] != r102[l])) ? r152[l] : r102[l]; }
-  for (int l = 0; l < 4; ++l) { r177[l] = ((r177[l] > r52[l]) || (r177[l] != r177[l])) ? r52[l] : r177[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = ((r102[l] >= r152[l]) || (r152[l] != r152[l])) ? r102[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r177[l] = ((r177[l] <= r52[l]) || (r52[l] != r52[l])) ? r177[l] : r52[l]; }
   for (int l = 0; l < 4; ++l) { r172[l] = (r102[l] <= r152[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r111[l] = r111[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r176[l] = sqrtf(r111[l]); }
@@ -2500,7 +2500,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r167[l] = (r171[l] != 0.0f) ? r25[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r170[l] = fabsf(r170[l]); }
-  for (int l = 0; l < 4; ++l) { r143[l] = ((r143[l] < r170[l]) || (r143[l] != r143[l])) ? r170[l] : r143[l]; }
+  for (int l = 0; l < 4; ++l) { r143[l] = ((r143[l] >= r170[l]) || (r170[l] != r170[l])) ? r143[l] : r170[l]; }
   for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] != 0.0f) ? r143[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r167[l] = r167[l] + r171[l]; }
   for (int l = 0; l < 4; ++l) { r172[l] = (r172[l] != 0.0f) ? r167[l] : 0.0f; }
@@ -2510,8 +2510,8 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r167[l] = r177[l] * r172[l]; }
   for (int l = 0; l < 4; ++l) { r148[l] = r148[l] - r167[l]; }
   for (int l = 0; l < 4; ++l) { r102[l] = -r102[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = ((r102[l] < r152[l]) || (r102[l] != r102[l])) ? r152[l] : r102[l]; }
-  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] > r52[l]) || (r167[l] != r167[l])) ? r52[l] : r167[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = ((r102[l] >= r152[l]) || (r152[l] != r152[l])) ? r102[l] : r152[l]; }
+  for (int l = 0; l < 4; ++l) { r167[l] = ((r167[l] <= r52[l]) || (r52[l] != r52[l])) ? r167[l] : r52[l]; }
   for (int l = 0; l < 4; ++l) { r171[l] = (r102[l] <= r152[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r170[l] = (r171[l] != 0.0f) ? r176[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r171[l] = (r171[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -2764,26 +2764,26 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r92[l] = r136[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = -r92[l]; }
   for (int l = 0; l < 4; ++l) { r123[l] = (r95[l] <= r92[l]) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] < r95[l]) || (r92[l] != r92[l])) ? r95[l] : r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] >= r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = sqrtf(r92[l]); }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r107[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r44[l] < r99[l]) || (r44[l] != r44[l])) ? r99[l] : r44[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r44[l] >= r99[l]) || (r99[l] != r99[l])) ? r44[l] : r99[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r92[l] / r99[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = -r99[l]; }
   for (int l = 0; l < 4; ++l) { r136[l] = r136[l] / r92[l]; }
   for (int l = 0; l < 4; ++l) { r136[l] = -r136[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r99[l] < r136[l]) || (r99[l] != r99[l])) ? r136[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r99[l] >= r136[l]) || (r136[l] != r136[l])) ? r99[l] : r136[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = (r123[l] != 0.0f) ? r92[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] == 0.0f) ? 1.0f : 0.0f; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r136[l]) || (r99[l] != r99[l])) ? r136[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] <= r136[l]) || (r136[l] != r136[l])) ? r99[l] : r136[l]; }
   for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] != 0.0f) ? r99[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r123[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] < r95[l]) || (r92[l] != r92[l])) ? r95[l] : r92[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] > r16[l]) || (r92[l] != r92[l])) ? r16[l] : r92[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] >= r95[l]) || (r95[l] != r95[l])) ? r92[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r92[l] <= r16[l]) || (r16[l] != r16[l])) ? r92[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r123[l] = r92[l] * r92[l]; }
   for (int l = 0; l < 4; ++l) { r123[l] = r92[l] * r123[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r95[l]) || (r99[l] != r99[l])) ? r95[l] : r99[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] > r16[l]) || (r99[l] != r99[l])) ? r16[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] >= r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] <= r16[l]) || (r16[l] != r16[l])) ? r99[l] : r16[l]; }
   for (int l = 0; l < 4; ++l) { r136[l] = r99[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r136[l] = r99[l] * r136[l]; }
   for (int l = 0; l < 4; ++l) { r123[l] = r123[l] - r136[l]; }
@@ -2794,7 +2794,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r55[l] = r116[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r55[l] * r80[l]; }
-  for (int l = 0; l < 4; ++l) { r80[l] = ((r80[l] < r95[l]) || (r80[l] != r80[l])) ? r95[l] : r80[l]; }
+  for (int l = 0; l < 4; ++l) { r80[l] = ((r80[l] >= r95[l]) || (r95[l] != r95[l])) ? r80[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = sqrtf(r80[l]); }
   for (int l = 0; l < 4; ++l) { r80[l] = r136[l] * r80[l]; }
   for (int l = 0; l < 4; ++l) { r80[l] = r80[l] * r55[l]; }
@@ -2802,7 +2802,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r99[l] = r120[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = r99[l] * r55[l]; }
-  for (int l = 0; l < 4; ++l) { r55[l] = ((r55[l] < r95[l]) || (r55[l] != r55[l])) ? r95[l] : r55[l]; }
+  for (int l = 0; l < 4; ++l) { r55[l] = ((r55[l] >= r95[l]) || (r95[l] != r95[l])) ? r55[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r55[l] = sqrtf(r55[l]); }
   for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r55[l]; }
   for (int l = 0; l < 4; ++l) { r136[l] = r136[l] * r99[l]; }
@@ -2814,7 +2814,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r116[l] = r92[l] + r116[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r116[l] * r99[l]; }
-  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] < r95[l]) || (r99[l] != r99[l])) ? r95[l] : r99[l]; }
+  for (int l = 0; l < 4; ++l) { r99[l] = ((r99[l] >= r95[l]) || (r95[l] != r95[l])) ? r99[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = sqrtf(r99[l]); }
   for (int l = 0; l < 4; ++l) { r99[l] = r84[l] * r99[l]; }
   for (int l = 0; l < 4; ++l) { r99[l] = r99[l] * r116[l]; }
@@ -2824,7 +2824,7 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] + r120[l]; }
   for (int l = 0; l < 4; ++l) { r120[l] = r92[l] * r44[l]; }
   for (int l = 0; l < 4; ++l) { r120[l] = r92[l] * r120[l]; }
-  for (int l = 0; l < 4; ++l) { r120[l] = ((r120[l] < r95[l]) || (r120[l] != r120[l])) ? r95[l] : r120[l]; }
+  for (int l = 0; l < 4; ++l) { r120[l] = ((r120[l] >= r95[l]) || (r95[l] != r95[l])) ? r120[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r120[l] = sqrtf(r120[l]); }
   for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r120[l]; }
   for (int l = 0; l < 4; ++l) { r84[l] = r84[l] * r92[l]; }
@@ -2834,12 +2834,12 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r123[l] = (r123[l] == 0.0f) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r44[l] = sqrtf(r44[l]); }
   for (int l = 0; l < 4; ++l) { r84[l] = r16[l] * r44[l]; }
-  for (int l = 0; l < 4; ++l) { r110[l] = ((r110[l] < r95[l]) || (r110[l] != r110[l])) ? r95[l] : r110[l]; }
+  for (int l = 0; l < 4; ++l) { r110[l] = ((r110[l] >= r95[l]) || (r95[l] != r95[l])) ? r110[l] : r95[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r107[l]; }
   for (int l = 0; l < 4; ++l) { r107[l] = sqrtf(r110[l]); }
   for (int l = 0; l < 4; ++l) { r110[l] = r107[l] * r110[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r84[l] * r110[l]; }
-  for (int l = 0; l < 4; ++l) { r92[l] = ((r105[l] > r84[l]) || (r105[l] != r105[l])) ? r84[l] : r105[l]; }
+  for (int l = 0; l < 4; ++l) { r92[l] = ((r105[l] <= r84[l]) || (r84[l] != r84[l])) ? r105[l] : r84[l]; }
   for (int l = 0; l < 4; ++l) { r120[l] = (r84[l] <= r105[l]) ? 1.0f : 0.0f; }
   for (int l = 0; l < 4; ++l) { r107[l] = (r120[l] != 0.0f) ? r107[l] : 0.0f; }
   for (int l = 0; l < 4; ++l) { r120[l] = (r120[l] == 0.0f) ? 1.0f : 0.0f; }
@@ -2849,11 +2849,11 @@ int puma3_plant_step_batch_eval(
   for (int l = 0; l < 4; ++l) { r107[l] = r107[l] * r120[l]; }
   for (int l = 0; l < 4; ++l) { r92[l] = r92[l] * r107[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r110[l] - r92[l]; }
-  for (int l = 0; l < 4; ++l) { r95[l] = ((r95[l] > r84[l]) || (r95[l] != r95[l])) ? r84[l] : r95[l]; }
+  for (int l = 0; l < 4; ++l) { r95[l] = ((r95[l] <= r84[l]) || (r84[l] != r84[l])) ? r95[l] : r84[l]; }
   for (int l = 0; l < 4; ++l) { r97[l] = r97[l] * r95[l]; }
   for (int l = 0; l < 4; ++l) { r110[l] = r110[l] + r97[l]; }
   for (int l = 0; l < 4; ++l) { r145[l] = r145[l] * r110[l]; }
-  for (int l = 0; l < 4; ++l) { r44[l] = ((r44[l] < r129[l]) || (r44[l] != r44[l])) ? r129[l] : r44[l]; }
+  for (int l = 0; l < 4; ++l) { r44[l] = ((r44[l] >= r129[l]) || (r129[l] != r129[l])) ? r44[l] : r129[l]; }
   for (int l = 0; l < 4; ++l) { r129[l] = 1.0f / r44[l]; }
   for (int l = 0; l < 4; ++l) { r129[l] = r129[l] * r129[l]; }
   for (int l = 0; l < 4; ++l) { r129[l] = r129[l] / r44[l]; }
