@@ -148,8 +148,8 @@ def test_reserved_port_names_get_one_documented_rename():
 
 def test_unknown_operation_and_unwritable_constant_are_refused_by_name():
     x = ca.SX.sym("x")
-    with pytest.raises(UnsupportedOperation, match=r"exp_user: CasADi operation OP_EXP"):
-        kernel(ca.Function("exp_user", [x], [ca.exp(x)]))
+    with pytest.raises(UnsupportedOperation, match=r"tan_user: CasADi operation OP_TAN"):
+        kernel(ca.Function("tan_user", [x], [ca.tan(x)]))
     with pytest.raises(UnsupportedOperation, match="no IEC 61131-3 literal"):
         st_literal(float("inf"))
     assert st_literal(1e-05) == "1.0E-05" and st_literal(0.5) == "0.5" and st_literal(-2.0) == "-2.0"
