@@ -132,7 +132,6 @@ def tune(setup: Setup, spec: Spec, out: Path, trials: int, mode: str = "extended
          progress: Progress = QUIET) -> dict:
     """Runs (or resumes) the study into ``out``; writes tuned.toml, trials.parquet, tuning.json and
     objective.png; returns the tuning summary."""
-    import optuna
     out = Path(out)
     connection = engine.client_for(workers, scheduler)     # a bad --scheduler: before anything is written
     try:
