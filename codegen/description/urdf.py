@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
+import warnings
 from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -125,25 +126,69 @@ def _parse(path: Path):
 
 
 def _check_urdf(robot, source: str) -> None:
-    """The URDF's structure and numbers, before anything is computed from them: names unique and of
-    bounded length, joints between existing links forming one tree, every number finite and within
-    the arm file's bounds (schema: MAX_MAGNITUDE), masses and inertias as the arm file requires."""
+    """The URDF's structure, before anything is computed from it: names unique and of bounded
+    length, joints between existing links forming one tree. The numbers are checked once the chain
+    is known (``_check_numbers``)."""
     errors: list[str] = []
     top = Table({}, "", source, errors)
     _check_tree(robot, source, errors)
-    top.check()                                       # structure first: the messages below name links
-    for link in robot.links:
-        _check_inertial(link, source, errors)
-        for k, c in enumerate(link.collisions):
-            _check_geometry(c, f"link '{link.name}' collision {k + 1}", source, errors)
-    for j in robot.joints:
-        if not _finite_transform(j.origin):
-            errors.append(f"{source}: joint '{j.name}' <origin>: expected finite xyz and rpy of magnitude <= "
-                          f"{MAX_MAGNITUDE:g}")
-        if j.axis is not None and not _bounded(j.axis, 3):
-            errors.append(f"{source}: joint '{j.name}' <axis xyz>: expected 3 finite numbers of magnitude <= "
-                          f"{MAX_MAGNITUDE:g}, got {clip(str(np.asarray(j.axis).tolist()), 200)}")
     top.check()
+
+
+def _check_numbers(robot, source: str, used_links: set, used_joints: set, chain: str) -> list[str]:
+    """Every number of the links and joints the arm is made of finite and within the arm file's
+    bounds (schema: MAX_MAGNITUDE), masses and inertias as the arm file requires: errors. The same
+    defects in links and joints outside the chain (they do not move with the arm, and nothing is
+    computed from them) are one warning. Returns the errors."""
+    errors: list[str] = []
+    outside: list[str] = []
+    for link in robot.links:
+        used = link.name in used_links
+        found = errors if used else outside
+        with warnings.catch_warnings():
+            if not used:
+                warnings.simplefilter("ignore")     # e.g. the triangle inequality of a sensor's inertia
+            _check_inertial(link, source, found)
+        for k, c in enumerate(link.collisions):
+            _check_geometry(c, f"link '{link.name}' collision {k + 1}", source, found)
+    for j in robot.joints:
+        found = errors if j.name in used_joints else outside
+        if not _finite_transform(j.origin):
+            found.append(f"{source}: joint '{j.name}' <origin>: expected finite xyz and rpy of magnitude <= "
+                         f"{MAX_MAGNITUDE:g}")
+        if j.axis is not None and not _bounded(j.axis, 3):
+            found.append(f"{source}: joint '{j.name}' <axis xyz>: expected 3 finite numbers of magnitude <= "
+                         f"{MAX_MAGNITUDE:g}, got {clip(str(np.asarray(j.axis).tolist()), 200)}")
+    if outside:
+        first = outside[0].removeprefix(f"{source}: ")
+        warnings.warn(f"{source}: {len(outside)} defect{'s' if len(outside) > 1 else ''} in links or joints outside "
+                      f"the chain {chain} (ignored: they do not move with the arm), the first: {clip(first, 300)}",
+                      stacklevel=3)
+    return errors
+
+
+def _used(robot, moving, base: str) -> tuple[set, set]:
+    """The links the arm is made of (the chain's moving links and what is fixed or locked to them)
+    and the joints its geometry is computed from (those, and the joints from the base to the first
+    moving joint)."""
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    chain_children = {j.child for j in moving}
+    links, joints, todo = set(), set(), [j.child for j in moving]
+    while todo:
+        link = todo.pop()
+        links.add(link)
+        for j in children.get(link, []):
+            joints.add(j.name)
+            if j.child not in chain_children:
+                todo.append(j.child)
+    parent_joint = {j.child: j for j in robot.joints}
+    link = moving[0].child
+    while link != base:
+        joints.add(parent_joint[link].name)
+        link = parent_joint[link].parent
+    return links, joints
 
 
 def _bounded(values, size: int | None = None, lo: float | None = None) -> bool:
@@ -343,6 +388,8 @@ def load_urdf(path, hydro=None) -> Setup:
         top.errors.append(str(exc))
         top.check()
     chain_tab.done()
+    top.errors.extend(_check_numbers(robot, str(path), *_used(robot, moving, base), f"'{base}' -> '{tip}'"))
+    top.check()                                 # nothing is computed from a chain with bad numbers
     link_tables = top.table("link", {})
     tool_tip, controller, scenario, runtime, controller_runtime, vehicle = read_settings_keys(top, len(moving), fluid)
     top.done()
@@ -443,10 +490,10 @@ def _reduce(robot, moving, base, tip, lock_values, source, resolve) -> _Reduced:
         for j in children.get(link, []):
             if j.child in chain_children:
                 continue
-            if j.mimic is not None or j.type in MOVABLE:
-                value = lock_values.get(j.name, 0.0)
-            else:
-                value = 0.0
+            if index < 0:                                  # carried by the base: nothing is computed from it
+                visit(j.child, index, None)
+                continue
+            value = lock_values.get(j.name, 0.0) if j.mimic is not None or j.type in MOVABLE else 0.0
             visit(j.child, index, transform @ _transform(j.origin) @ _joint_motion(j, value))
 
     visit(base, -1, np.eye(4))
