@@ -95,6 +95,12 @@ TIERS = {
     "test_urdf.py::test_underwater_urdf_arm_derives_cylinders_generates_and_equals_casadi": (SLOW,),
     "test_urdf.py::test_generate_writes_the_derived_cylinders_next_to_the_code": (SLOW,),
     "test_urdf.py::test_structurally_sparse_mass_matrix_is_exported_dense": (SLOW,),
+    "test_features.py": (SLOW,),
+    "test_zoo.py": (SLOW,),
+    "test_urdf_chain.py::test_tiagos_arm_generates_and_runs_c_equal_python": (SLOW,),
+    "test_settings_rules.py::test_runtime_fluid_and_drive_without_a_controller_section_generate": (SLOW,),
+    "test_settings_rules.py::test_a_heavier_arm_gets_stiffer_gains_and_a_slower_filter": (SLOW,),
+    "test_settings_rules.py::test_the_papers_settings_on_the_puma_fail_the_observer_loop_the_rules_pass_it": (SLOW,),
 }
 
 # Long tests that share no fixture or folder with the rest of their file: test -> seconds (2-core CI
@@ -120,6 +126,8 @@ ALONE = {
     "test_tune.py::test_a_small_study_writes_its_outputs_starts_from_the_baseline_and_resumes": 60,
     "test_trajectory_file.py::test_main_job_on_a_four_joint_prismatic_arm_in_water": 57,
     "test_extras.py::test_run_without_the_plots_extra_writes_everything_but_the_figure": 41,
+    "test_features.py::test_every_combination_generates_compiles_and_runs_c_equal_python_or_is_refused_by_field": 60,
+    "test_urdf_chain.py::test_tiagos_arm_generates_and_runs_c_equal_python": 60,
 }
 # a file's unit, the seconds of its tests not in ALONE (estimates from --durations of the full suite: only
 # the order of the units depends on them), else FILE_DEFAULT_S per test
@@ -128,14 +136,15 @@ FILE_SECONDS = {"test_campaign.py": 250, "test_parameters.py": 200, "test_fmu.py
                 "test_vehicle.py": 60, "test_identification.py": 60, "test_urdf.py": 60, "test_new_arm.py": 60,
                 "test_emitter_fuzz.py": 60, "test_package.py": 60, "test_rls.py": 50, "test_header.py": 40,
                 "test_harness_inputs.py": 40, "test_loader_fuzz.py": 30, "test_p_star_table.py": 30,
-                "test_base_wrench.py": 30, "test_drives.py": 30, "test_hang_c.py": 100, "test_hang_plan.py": 15}
+                "test_base_wrench.py": 30, "test_drives.py": 30, "test_hang_c.py": 100, "test_hang_plan.py": 15,
+                "test_zoo.py": 50, "test_settings_rules.py": 20}
 FILE_DEFAULT_S = 0.5
 
 # What .ci/run installs (Debian packages, the test extra, matiec): the one list of what CI must have.
 # A skip whose reason names one of these fails in CI.
 CI_PROVIDES = ("cmake", "ctest", "gcc", "g++", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump",
                "qemu-system-arm", "cppcheck", "clang", "valgrind", "matiec", "iec2c", "PLCopen",
-               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data")
+               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data", "hypothesis")
 
 
 def _keys(nodeid: str) -> tuple:

@@ -108,3 +108,20 @@ def test_tiagos_arm_loads_with_one_warning_for_its_antennas(tmp_path):
     with pytest.warns(UserWarning, match=r"2 defects in links or joints outside the chain.*base_antenna"):
         setup = load_setup(tiago(), sidecar(tmp_path, TIAGO_SIDECAR))
     assert setup.arm.n == 7 and setup.link_names[-1] == "arm_7_link"
+
+
+def test_tiagos_arm_generates_and_runs_c_equal_python(tmp_path):
+    """generate for TIAGo's arm, then a short run (0.5 s, inside its limits) in C and in Python."""
+    from feature_cases import _Clock, cli, compile_strictly, short_run
+    from tools import require_tools
+    require_tools("gcc", "cmake")
+    hydro = sidecar(tmp_path, TIAGO_SIDECAR)
+    move = tmp_path / "move.toml"
+    move.write_text('kind = "joint"\nwaypoints = [[0.0, 0.2, 0.0, -1.0, 1.0, 0.5, 0.0, 0.0],\n'
+                    '             [0.5, 0.3, 0.1, -0.9, 1.1, 0.6, 0.1, 0.1]]\n')
+    args = [str(tiago()), "--hydro", str(hydro)]
+    code, _, err = cli(["generate", *args, "--out", str(tmp_path / "gen")])
+    assert code == 0, err
+    assert "outside the chain" in err and "error" not in err, err
+    compile_strictly(tmp_path / "gen", "double")
+    short_run("tiago_arm", args, move, tmp_path / "gen", tmp_path, ("pid", "extended_observer"), _Clock())
