@@ -203,7 +203,75 @@ def hang_cost(figures: Path) -> str:
     return _table(("function", "generated C, ns", "CasADi in process, us"), rows)
 
 
-TABLES = {"hang_cost": hang_cost, "results": results, "per_call": per_call, "op_counts": op_counts, "embedded": embedded,
+def _mm(value) -> str:
+    return "diverged" if value is None else f"{value:.3g}"
+
+
+def zoo(figures: Path) -> str:
+    """The zoo (``zoo.json``, bench/zoo.py): per arm the four runs' max error with main's rules and
+    with today's, the observers' share of periods at their bound, the three criteria, today's settings."""
+    data = _load(figures, "zoo.json")
+    rows = []
+    for arm in data["arms"]:
+        for label, rules in (("before", "main"), ("after", "now")):
+            res = data["labels"].get(label, {}).get(arm)
+            if res is None:
+                continue
+            if "refused" in res:
+                why = res["refused"]
+                why = why[why.find("field '"):].split(", got")[0] if "field '" in why else why[-90:]
+                rows.append((arm, "", rules, f"refused: {why}", "", "", "", "", "", ""))
+                continue
+            r, d = res["runs"], res["derived"]
+            bound = " / ".join(f"{100 * r[k]['observer_bound_share']:.0f} %" for k in ("sacd_observer", "extended_observer"))
+            settings = (f"{d['k_p']:g}, {d['k_d']:g}, {1e3 * d['tau_filter']:g}, {d['k_obs']:g}, {d['g_star']:g}"
+                        if label == "after" else "")
+            rows.append((arm, res["joints"], rules, *(_mm(r[k]["max_mm"]) for k in RUNS), bound,
+                         "".join("✓" if v else "✗" for v in res["criteria"].values()), settings))
+    return _table(("arm", "n", "rules", "PID", "SACD", "SACD + obs", "extended + obs", "at the bound (obs / ext)",
+                   "criteria", "k_p, k_d, tau ms, k_obs, g*"), rows)
+
+
+def zoo_variants(figures: Path) -> str:
+    """The zoo again with other trajectories, drives and periods (``zoo.json``'s variants): how many
+    arms meet the three criteria and the worst of each ratio."""
+    data = _load(figures, "zoo.json")
+    rows = []
+    for label, how in data.get("variants", {}).items():
+        runs = [r["runs"] for r in data["labels"][label].values() if "runs" in r]
+        m = [{k: r[k]["max_mm"] for k in RUNS} for r in runs]
+        ok = sum(all(r["criteria"].values()) for r in data["labels"][label].values() if "criteria" in r)
+        what = "; ".join([f"trajectories of seed suffix `{how['seed']}`"] * bool(how["seed"])
+                         + [line for line in how["sidecar"].splitlines() if "=" in line]
+                         + [f"ZETA_MIN = {how['zeta_min']:g}"] * (how.get("zeta_min") is not None))
+        rows.append((label, what, f"{ok} / {len(data['labels'][label])}",
+                     f"{max(x['sacd_observer'] / x['sacd'] for x in m):.2f}",
+                     f"{max(x['extended_observer'] / x['sacd'] for x in m):.2f}",
+                     f"{min(x['pid'] / x['extended_observer'] for x in m):.1f}",
+                     f"{100 * max(r[k]['observer_bound_share'] for r in runs for k in RUNS[2:]):.0f} %"))
+    return _table(("variant", "what changed", "arms meeting the criteria", "worst SACD + obs / SACD",
+                   "worst extended / SACD", "smallest PID / extended", "most periods at the bound"), rows)
+
+
+def zoo_tune(figures: Path) -> str:
+    """``tune`` on zoo arms (``zoo.json``'s tune): the p95 objective from the derived settings to the
+    tuned ones on the training and the held-out draws, the tuned settings, their four runs."""
+    rows = []
+    for arm, t in _load(figures, "zoo.json").get("tune", {}).items():
+        if "failed" in t:
+            rows.append((arm, "", f"failed: {t['failed'][-80:]}", "", "", ""))
+            continue
+        o, s = t["objective_mm"], t["tuned"]
+        rows.append((arm, f"{t['trials']} x {t['draws']}",
+                     f"{o['baseline']['training']:.3g} / {o['baseline']['held_out']:.3g}",
+                     f"{o['tuned']['training']:.3g} / {o['tuned']['held_out']:.3g}",
+                     f"{s['k_p']:.3g}, {s['k_d']:.3g}, {1e3 * s['tau_filter']:.3g}, {s['k_obs']:.3g}, {s['g_star']:.3g}",
+                     " / ".join(_mm(t["runs"][k]["max_mm"]) for k in RUNS)))
+    return _table(("arm", "trials x draws", "p95 derived (training / held-out), mm", "p95 tuned, mm",
+                   "tuned k_p, k_d, tau ms, k_obs, g*", "tuned: PID / SACD / obs / extended, mm"), rows)
+
+
+TABLES = {"zoo": zoo, "zoo_tune": zoo_tune, "zoo_variants": zoo_variants, "hang_cost": hang_cost, "results": results, "per_call": per_call, "op_counts": op_counts, "embedded": embedded,
           "plc": plc, "faults": faults, "runtime_parameters": runtime_parameters, "durations": durations,
           "pinocchio": pinocchio, "scaling_fit": scaling_fit, "campaign": campaign, "campaign_fluid": campaign_fluid, "campaign_throughput": campaign_throughput}
 
