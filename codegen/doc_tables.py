@@ -203,7 +203,54 @@ def hang_cost(figures: Path) -> str:
     return _table(("function", "generated C, ns", "CasADi in process, us"), rows)
 
 
-TABLES = {"hang_cost": hang_cost, "results": results, "per_call": per_call, "op_counts": op_counts, "embedded": embedded,
+def pool(figures: Path) -> str:
+    """The pool benchmark (bench/pool.py -> pool.json): each rig's mean RMS of roll and pitch changes against
+    motion capture and the IMU over the development trials, the roll correlation's range, the trials where
+    it does worse than a vehicle that does not move."""
+    data = _load(figures, "pool.json")
+    rows = []
+    still = data["leave_one_out"]["mean"]
+    rows.append(("the vehicle does not move", f"{still['mocap']['roll_still_rms_deg']:.2f}",
+                 f"{still['mocap']['pitch_still_rms_deg']:.2f}",
+                 f"{still['imu']['roll_still_rms_deg']:.2f} / {still['imu']['pitch_still_rms_deg']:.2f}", "", ""))
+    for key, label in (("bluerov_example", "the shipped BlueROV2 example (examples/vehicles/, Morgan's mount)"),
+                       ("hinsdale_arm_bluerov_vehicle", "the experimenters' arm and mount, the BlueROV2 example's vehicle"),
+                       ("hand", "the experimenters' hand calibration (examples/pool/hinsdale_hand.hydro.toml)"),
+                       ("leave_one_out", "**fitted, leave one trial out** (identify-rig on the other 12 + baselines)"),
+                       ("fitted_in_sample", "fitted on all, the shipped examples/pool/hinsdale.hydro.toml (in sample)")):
+        if key not in data:
+            continue
+        m, scores = data[key]["mean"], data[key]["scores"].values()
+        corr = [s["mocap"]["roll_correlation"] for s in scores]
+        worse = sum(s["mocap"]["roll_rms_deg"] >= s["mocap"]["roll_still_rms_deg"] or
+                    s["mocap"]["pitch_rms_deg"] >= s["mocap"]["pitch_still_rms_deg"] for s in scores)
+        rows.append((label, f"{m['mocap']['roll_rms_deg']:.2f}", f"{m['mocap']['pitch_rms_deg']:.2f}",
+                     f"{m['imu']['roll_rms_deg']:.2f} / {m['imu']['pitch_rms_deg']:.2f}",
+                     f"{min(corr):+.2f} ... {max(corr):+.2f}", f"{worse} of {len(corr)}"))
+    e = data["experimenters"]
+    rows.append(("the experimenters' own simulation (other trials of the campaign, as quoted)",
+                 f"{e['roll_rms_deg']:.1f}", f"{e['pitch_rms_deg']:.1f}", "", "", ""))
+    return _table(("rig", "roll RMS, deg (mocap)", "pitch RMS, deg (mocap)", "roll / pitch RMS, deg (IMU)",
+                   "roll correlation", "trials worse than still"), rows)
+
+
+def pool_trials(figures: Path) -> str:
+    """Per development trial: the vehicle that does not move, the hand calibration, the leave-one-out fit."""
+    data = _load(figures, "pool.json")
+    loo, hand = data["leave_one_out"]["scores"], data.get("hand", {}).get("scores", {})
+    rows = []
+    for name in data["trials"]:
+        s, h = loo[name]["mocap"], hand.get(name, {}).get("mocap")
+        rows.append((name, f"{s['roll_still_rms_deg']:.2f} / {s['pitch_still_rms_deg']:.2f}",
+                     f"{h['roll_rms_deg']:.2f} / {h['pitch_rms_deg']:.2f}" if h else "",
+                     f"{s['roll_rms_deg']:.2f} / {s['pitch_rms_deg']:.2f}",
+                     f"{loo[name]['imu']['roll_rms_deg']:.2f} / {loo[name]['imu']['pitch_rms_deg']:.2f}",
+                     f"{100 * data['left_out_share'][name]:.1f}"))
+    return _table(("trial", "still, roll / pitch", "hand calibration", "fitted, left out", "fitted, left out (IMU)",
+                   "motion capture left out, %"), rows)
+
+
+TABLES = {"pool": pool, "pool_trials": pool_trials, "hang_cost": hang_cost, "results": results, "per_call": per_call, "op_counts": op_counts, "embedded": embedded,
           "plc": plc, "faults": faults, "runtime_parameters": runtime_parameters, "durations": durations,
           "pinocchio": pinocchio, "scaling_fit": scaling_fit, "campaign": campaign, "campaign_fluid": campaign_fluid, "campaign_throughput": campaign_throughput}
 

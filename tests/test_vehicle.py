@@ -318,10 +318,10 @@ def test_buoyancy_or_volume_not_both(tmp_path):
 
 
 def test_joint_log_gives_the_vehicle_response(tmp_path):
-    """run --joint-log: a CSV of the passive vehicle's response, one row per millisecond; a log with
+    """run --joint-log: a CSV of the passive vehicle's response, one row per replay step; a log with
     the wrong header is a usage error (exit 2) and writes nothing."""
     from codegen.commands.cli import main
-    from codegen.simulation.prescribed import IMU_COLUMNS
+    from codegen.simulation.prescribed import IMU_COLUMNS, REPLAY_STEP
     t = np.linspace(0.0, 0.5, 26)
     q = np.column_stack([1.0 + 0.4 * t, 0.5 + 0 * t, 0.5 + 0.2 * t, 1.0 + 0 * t, 0 * t])
     log = tmp_path / "log.csv"
@@ -329,7 +329,7 @@ def test_joint_log_gives_the_vehicle_response(tmp_path):
     args = ["run", str(ALPHA / "alpha5.urdf"), "--hydro", str(ALPHA / "alpha5_bluerov2.hydro.toml"), "--joint-log"]
     assert main(args + [str(log), "--out", str(tmp_path / "out")]) == 0
     rows = np.loadtxt(tmp_path / "out" / "vehicle_response.csv", delimiter=",", skiprows=1)
-    assert rows.shape == (501, len(IMU_COLUMNS)) and np.all(np.isfinite(rows))
+    assert rows.shape == (round(0.5 / REPLAY_STEP) + 1, len(IMU_COLUMNS)) and np.all(np.isfinite(rows))
     assert np.abs(rows[:, IMU_COLUMNS.index("gyro_z")]).max() > 1e-4      # the waist's reaction turns the vehicle
     bad = tmp_path / "bad.csv"
     bad.write_text("t,a,b\n0,1,2\n")

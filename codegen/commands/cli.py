@@ -94,8 +94,10 @@ def _cmd_run(args) -> int:
         setup = load_setup(Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro)
         if setup.vehicle is None:
             raise UsageError(f"--joint-log: {setup.arm.source} has no [vehicle] section")
-        main_response(setup, Path(args.joint_log), _out_dir(args.out))
+        main_response(setup, Path(args.joint_log), _out_dir(args.out), imu=args.imu, start=args.start)
         return 0
+    if args.imu or args.start != "trim":
+        raise UsageError("--imu and --start go with --joint-log (the replay of a recorded joint motion)")
     if (args.replay is None) != (args.index is None):
         raise UsageError("--replay and --index go together: --replay OUT/campaign.parquet --index RUN")
     if args.replay is not None and args.trajectory:
@@ -233,6 +235,14 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_identify_rig(args) -> int:
+    from .identify_rig import run_identify_rig
+    setup = load_setup(Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro)
+    run_identify_rig(setup, Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro, args.trials,
+                     args.trial, _out_dir(args.out))
+    return 0
+
+
 def _cmd_excite(args) -> int:
     from .identify import run_excite
     setup = load(args.arm_file, args.hydro)
@@ -287,7 +297,12 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
                    "holding station, against the fixed base (Python loop): OUT/hang_summary.json, hang.png")
     r.add_argument("--passive", action="store_true", help="with --vehicle: also the runs with the thrusters off")
     r.add_argument("--joint-log", metavar="CSV", help="the passive vehicle's response to a recorded "
-                   "joint motion (header t,q0,...; s, rad | m) -> OUT/vehicle_response.csv (pose, gyro, accelerometer)")
+                   "joint motion -> OUT/vehicle_response.csv (pose, gyro, accelerometer): the columns the arm file's "
+                   "[log] table maps, or without one a CSV with the header t,q0,... (s, rad | m)")
+    r.add_argument("--imu", metavar="CSV", help="with --joint-log: the trial's IMU file ([log.imu] maps it); "
+                   "--start recorded starts from its attitude and rates")
+    r.add_argument("--start", choices=("trim", "recorded"), default="trim", help="with --joint-log: start at rest "
+                   "at the model's trim (default) or at the attitude and rates the IMU recorded at the log's start")
     r.set_defaults(func=_cmd_run)
     h = command("hang-plan", "re-time a trajectory so that the vehicle's thrusters can hold station against the arm",
                 None, "re-timed trajectory file (default: results/STEM_hang.toml); OUT.csv next to it: wrench, thrusts")
@@ -350,6 +365,15 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     i.add_argument("--window", metavar="T0:T1", help="fit window, s (default: the first 70 %% of the log)")
     i.add_argument("--holdout", metavar="T0:T1", help="held-out window, s (default: the log outside the fit window)")
     i.set_defaults(func=_cmd_identify)
+    ir = command("identify-rig", "fit the vehicle's restoring terms, rotational damping, added inertia and clock "
+                 "offset to recorded pool trials (the arm moving, the vehicle floating)", "results/rig",
+                 "output folder (default: results/rig): NAME_identified.hydro.toml, rig_identification.json, "
+                 "rig_identification.png")
+    ir.add_argument("--trials", required=True, metavar="FILE", help="trials file: [[trial]] tables of name, "
+                    "joint_states, imu, mocap (paths relative to it) and start_time (s; absent: a baseline)")
+    ir.add_argument("--trial", action="append", metavar="NAME", help="fit only these trials (repeatable; "
+                    "default: every trial of the file)")
+    ir.set_defaults(func=_cmd_identify_rig)
     x = command("excite", "an excitation trajectory for identification: a Fourier series per joint with the "
                 "regressor's condition number minimised within the joint limits", None,
                 "trajectory file to write (default: results/NAME_excitation.toml)")

@@ -61,38 +61,29 @@ def plot_hang(path: Path, fixed: dict, hang: dict, setup: Setup) -> None:
     plt.close(fig)
 
 
-def read_joint_log(path: Path, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """A joint log CSV: a header ``t,q0,...,q{n-1}`` and one row per sample (s; rad | m), times increasing."""
+def main_response(setup: Setup, log_path: Path, out: Path, progress=None, imu=None, start: str = "trim") -> Path:
+    """``run ARM --joint-log FILE [--imu FILE --start recorded]``: the passive vehicle's response to the
+    recorded joint motion, OUT/vehicle_response.csv (times on the vehicle sensors' clock)."""
+    from ..description.recorded import read_attitude, read_joint_log
     from ..paths import UsageError
-    try:
-        with open(path) as f:
-            header = f.readline().strip().split(",")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except OSError as exc:
-        raise UsageError(f"--joint-log {path}: cannot read it: {exc.strerror}") from None
-    except ValueError as exc:
-        raise UsageError(f"--joint-log {path}: not a CSV of numbers after its header: {exc}") from None
-    expected = ["t"] + [f"q{i}" for i in range(n)]
-    if header != expected or data.shape[1] != n + 1:
-        raise UsageError(f"--joint-log {path}: expected the header {','.join(expected)} for the {n}-joint arm, got "
-                         f"{','.join(header)[:200]}")
-    if len(data) < 5 or not np.all(np.diff(data[:, 0]) > 0) or not np.all(np.isfinite(data)):
-        raise UsageError(f"--joint-log {path}: expected at least 5 rows of finite numbers with increasing times")
-    return data[:, 0], data[:, 1:]
-
-
-def main_response(setup: Setup, log_path: Path, out: Path, progress=None) -> Path:
-    """``run --vehicle --joint-log FILE``: the passive vehicle's response to the recorded joint motion."""
-    from ..simulation.prescribed import IMU_COLUMNS, respond
+    from ..simulation.prescribed import IMU_COLUMNS, Recorded, respond
     progress = progress or Progress()
-    t, q = read_joint_log(log_path, setup.arm.n)
-    rows = respond(setup, t, q)
+    log = read_joint_log(log_path, setup.arm.n, setup.log)
+    begin = None
+    if start == "recorded" or imu is not None:
+        if imu is None:
+            raise UsageError("--start recorded: give the trial's IMU file with --imu")
+        if setup.log is None or setup.log.imu is None:
+            raise UsageError(f"--imu {imu}: {setup.arm.source} has no [log.imu] table mapping its columns: add one")
+        sensor = read_attitude(imu, setup.log.imu, "imu")
+        begin = Recorded.from_imu(sensor, log.t[0]) if start == "recorded" else None
+    rows = respond(setup, log.t, log.q, start=begin)
     out.mkdir(parents=True, exist_ok=True)
     write_log(out / "vehicle_response.csv", IMU_COLUMNS, rows)
     att = np.degrees(rows[:, 8:10] - rows[0, 8:10])
-    progress(f"passive vehicle: trim roll {np.degrees(rows[0, 8]):.2f} deg, pitch {np.degrees(rows[0, 9]):.2f} deg; "
-             f"largest change roll {np.abs(att[:, 0]).max():.2f} deg, pitch {np.abs(att[:, 1]).max():.2f} deg; "
-             f"wrote {out}/vehicle_response.csv")
+    progress(f"passive vehicle: start roll {np.degrees(rows[0, 8]):.2f} deg, pitch {np.degrees(rows[0, 9]):.2f} deg "
+             f"({'recorded' if begin else 'trim'}); largest change roll {np.abs(att[:, 0]).max():.2f} deg, pitch "
+             f"{np.abs(att[:, 1]).max():.2f} deg; wrote {out}/vehicle_response.csv")
     return out / "vehicle_response.csv"
 
 

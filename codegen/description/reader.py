@@ -22,6 +22,7 @@ from .dh import modified_offsets, placement, standard_to_modified
 from .model import ADDED_MASS_MODELS, DRAG_METHODS, Arm, Drive, Fluid, Link, LinkFluid, freeze
 from .parameters import read_runtime
 from .schema import REQUIRED, Table, read_toml
+from .recorded import read_log_map
 from .vehicle import read_vehicle
 from .settings import Setup, limits_of, check_adapt, read_controller, read_limit, read_scenario
 
@@ -60,7 +61,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     if len(rows) > MAX_LINKS:
         top.error("link", f"at most {MAX_LINKS} [[link]] tables (joints)", f"{len(rows)} tables")
         top.check()
-    tool_std, controller, scenario, runtime, controller_runtime, vehicle = read_settings_keys(top, len(rows), fluid)
+    tool_std, controller, scenario, runtime, controller_runtime, vehicle, log = read_settings_keys(top, len(rows), fluid)
     top.done()
     dh = [_dh(t) for t in rows]
     frames = standard_to_modified(dh) if convention == "standard" else [np.eye(4)] * len(dh)
@@ -75,7 +76,7 @@ def setup_from_dict(data: dict, source: str = "<dict>") -> Setup:
     arm = Arm(name, tuple(links), shared.gravity, shared.slices, tool, fluid, source, digest, shared.drag_method,
               runtime)
     return Setup(arm, replace(controller, runtime=controller_runtime), scenario, limits=limits_of(limits),
-                 vehicle=vehicle)
+                 vehicle=vehicle, log=log)
 
 
 # -- the top-level keys an arm file and a URDF's sidecar share (one place for both readers) --------
@@ -100,10 +101,11 @@ def read_shared(top: Table) -> Shared:
     return Shared(gravity, slices, drag_method, fluid, drive)
 
 
-def read_settings_keys(top: Table, n: int, fluid: Fluid | None):
-    """tool (m, in the last link's frame as the file gives it), [controller], [scenario] and
-    [parameters] and [vehicle] of the top level: (tool, controller, scenario, runtime,
-    controller_runtime, vehicle); vehicle None for a fixed base."""
+def read_settings_keys(top: Table, n: int, fluid: Fluid | None, joint_names: tuple[str, ...] = ()):
+    """tool (m, in the last link's frame as the file gives it), [controller], [scenario],
+    [parameters], [vehicle] and [log] of the top level: (tool, controller, scenario, runtime,
+    controller_runtime, vehicle, log); vehicle None for a fixed base, log None without a [log] table
+    (``joint_names``: the chain's, which [[log.joint]] names are checked against)."""
     tool = top.vector("tool", (0.0, 0.0, 0.0))
     controller_table = top.table("controller", {})
     controller = read_controller(controller_table)
@@ -111,7 +113,9 @@ def read_settings_keys(top: Table, n: int, fluid: Fluid | None):
     runtime, controller_runtime = read_runtime(top.table("parameters", {}), n, fluid)
     check_adapt(controller_table, controller, runtime)
     vehicle = read_vehicle(top.table("vehicle"), fluid.density if fluid else 0.0) if top.has("vehicle") else None
-    return tool, controller, scenario, runtime, controller_runtime, vehicle
+    names = tuple(joint_names) or ("",) * n
+    log = read_log_map(top.table("log"), names) if top.has("log") else None
+    return tool, controller, scenario, runtime, controller_runtime, vehicle, log
 
 
 def is_identifier(name: str) -> bool:

@@ -109,6 +109,8 @@ class Setup:
     link_names: tuple[str, ...] = field(default=(), compare=False)
     # the [vehicle] section (description.vehicle.Vehicle): None for a fixed base
     vehicle: object = None
+    # the [log] table (description.recorded.LogMap): how recorded files map onto the model; None: none
+    log: object = None
 
 
 def limits_of(links_limits: list) -> tuple:

@@ -344,7 +344,8 @@ def load_urdf(path, hydro=None) -> Setup:
         top.check()
     chain_tab.done()
     link_tables = top.table("link", {})
-    tool_tip, controller, scenario, runtime, controller_runtime, vehicle = read_settings_keys(top, len(moving), fluid)
+    tool_tip, controller, scenario, runtime, controller_runtime, vehicle, log = read_settings_keys(
+        top, len(moving), fluid, tuple(j.name for j in moving))
     top.done()
     try:
         reduced = _reduce(robot, moving, base, tip, lock_values, source, _resolver(path))
@@ -385,7 +386,7 @@ def load_urdf(path, hydro=None) -> Setup:
     arm = Arm(name, tuple(links), shared.gravity, shared.slices, tool, fluid, str(path), digest, shared.drag_method,
               runtime)
     setup = Setup(arm, replace(controller, runtime=controller_runtime), scenario, limits=limits_of(limits),
-                  vehicle=vehicle)
+                  vehicle=vehicle, log=log)
     return replace(setup, derived=derived, link_names=tuple(joint.child for joint, _, _ in reduced))
 
 

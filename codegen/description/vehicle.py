@@ -17,6 +17,7 @@ from .model import Mat3, Vec3, freeze, rotation_about
 from .schema import MAGNITUDE, Table, _is_num, _Missing
 
 MAX_THRUSTERS = 16
+GRAVITY = 9.81          # m/s^2, world gravity magnitude (world z up): buoyancy = rho GRAVITY volume
 Vec6 = tuple[float, float, float, float, float, float]
 
 
@@ -26,6 +27,18 @@ class Thruster:
     direction: Vec3           # unit, body frame: the force of a positive command
     f_min: float              # N, most negative thrust (<= 0)
     f_max: float              # N, largest thrust (>= 0)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A body fixed to the vehicle (foam, ballast, a DVL, the arm's base module): a point mass at its
+    centre of mass and a displaced volume at its centre of buoyancy, body frame."""
+    name: str
+    mass: float               # kg (in air)
+    volume: float             # m^3, displaced
+    com: Vec3                 # m, centre of mass
+    cob: Vec3                 # m, centre of buoyancy
+    buoyancy: float           # N, rho g volume with the file's water density
 
 
 @dataclass(frozen=True)
@@ -50,13 +63,26 @@ class Vehicle:
     mount_rotation: Mat3      # -, frame 0's axes in the body frame (columns)
     thrusters: tuple[Thruster, ...]
     station_keeping: StationKeeping
+    bodies: tuple[Body, ...] = ()   # [[vehicle.body]]: fixed to the vehicle, in M_RB and the restoring wrench
 
     def rigid_mass_matrix(self) -> np.ndarray:
-        """M_RB (6x6) about the body origin, from mass, CG and inertia about the CG."""
-        m, rg, ic = self.mass, np.array(self.cg), np.array(self.inertia)
-        s = skew(rg)
-        io = ic - m * s @ s
-        return np.block([[m * np.eye(3), -m * s], [m * s, io]])
+        """M_RB (6x6) about the body origin: the vehicle's mass, CG and inertia about the CG, plus each
+        fixed body as a point mass at its centre of mass."""
+        def block(m, rg, ic):
+            s = skew(rg)
+            return np.block([[m * np.eye(3), -m * s], [m * s, ic - m * s @ s]])
+        total = block(self.mass, np.array(self.cg), np.array(self.inertia))
+        for b in self.bodies:
+            total = total + block(b.mass, np.array(b.com), np.zeros((3, 3)))
+        return total
+
+    def dry_mass(self) -> float:
+        """kg: the vehicle and its fixed bodies (the arm's links not included)."""
+        return self.mass + sum(b.mass for b in self.bodies)
+
+    def total_buoyancy(self) -> float:
+        """N: the vehicle's and its fixed bodies' buoyancy (the arm's links not included)."""
+        return self.buoyancy + sum(b.buoyancy for b in self.bodies)
 
     def configuration(self) -> np.ndarray:
         """Thruster configuration matrix T (6 x n_thrusters): body wrench = T f."""
@@ -78,7 +104,7 @@ def read_vehicle(t: Table, density: float) -> Vehicle:
     if t.has("buoyancy") and t.has("volume"):
         t.error("volume", "either buoyancy (N) or volume (m^3), not both: remove one")
     if t.has("volume"):
-        buoyancy = density * 9.81 * t.number("volume", lo=0.0, unit="m^3")
+        buoyancy = density * GRAVITY * t.number("volume", lo=0.0, unit="m^3")
     else:
         buoyancy = t.number("buoyancy", lo=0.0, unit="N")
     added = _matrix6(t, "added_mass")
@@ -87,13 +113,15 @@ def read_vehicle(t: Table, density: float) -> Vehicle:
     quad = _vector6(t, "quadratic_damping", nonnegative=True)
     mount_pos = t.vector("mount_position", (0.0, 0.0, 0.0))
     rpy = t.vector("mount_rpy", (0.0, 0.0, 0.0))
+    bodies = tuple(_body(row, density) for row in t.tables("body")) if t.has("body") else ()
+    _unique_names(t, bodies)
     thrusters = tuple(_thruster(row) for row in t.tables("thruster"))
     if len(thrusters) > MAX_THRUSTERS:
         t.error("thruster", f"at most {MAX_THRUSTERS} [[vehicle.thruster]] tables", f"{len(thrusters)} tables")
     sk = _station_keeping(t.table("station_keeping", {}))
     t.done()
     v = Vehicle(mass, inertia, cg, cb, buoyancy, added, lin, quad, mount_pos, freeze(rpy_matrix(rpy)),
-                thrusters, sk)
+                thrusters, sk, bodies)
     if not t.errors and np.linalg.matrix_rank(v.configuration(), tol=1e-9) < 6:
         t.error("thruster", "thrusters whose configuration matrix has rank 6 (every body force and moment "
                             "reachable): add or turn thrusters",
@@ -116,6 +144,35 @@ def _thruster(t: Table) -> Thruster:
     f_min = t.number("f_min", -f_max, hi=0.0, unit="N")
     t.done()
     return Thruster(pos, tuple(float(x) for x in d / np.linalg.norm(d)), f_min, f_max)
+
+
+BODY_NAME_MAX = 64      # characters of a [[vehicle.body]] name (it appears in messages and reports)
+
+
+def _body(t: Table, density: float) -> Body:
+    """One [[vehicle.body]]: name, mass (kg), volume (m^3), com, cob (m; default com)."""
+    name = t.string("name")
+    if not (0 < len(name) <= BODY_NAME_MAX and name.isprintable()):
+        name = t.error("name", f"a printable name of 1 to {BODY_NAME_MAX} characters", name, "body")
+    mass = t.number("mass", 0.0, lo=0.0, unit="kg")
+    volume = t.number("volume", 0.0, lo=0.0, unit="m^3")
+    com = t.vector("com")
+    cob = t.vector("cob", com)
+    t.done()
+    if mass == 0.0 and volume == 0.0:
+        t.error("mass", "a mass or a volume > 0 (a body of neither changes nothing): give one, or remove the body",
+                mass)
+    if volume > 0.0 and density == 0.0:
+        t.error("volume", "0 when fluid.medium = \"none\" (no water to displace): remove it", volume)
+    return Body(name, mass, volume, com, cob, density * GRAVITY * volume)
+
+
+def _unique_names(t: Table, bodies) -> None:
+    seen = set()
+    for k, b in enumerate(bodies):
+        if b.name in seen:
+            t.error(f"body[{k}].name", "a name no other [[vehicle.body]] has", b.name)
+        seen.add(b.name)
 
 
 def _station_keeping(t: Table) -> StationKeeping:

@@ -60,7 +60,7 @@ def hang_ode(setup: Setup) -> ca.Function:
     reaction = vm.mount_wrench(veh, f0, n0)
     thrust = ca.mtimes(ca.DM(veh.configuration()), f)
     residual = ca.vertcat(tau + drive_param(plant, "J") * i_p ** 2 * qdd - drive,
-                          ca.mtimes(ca.DM(vm.mass_matrix(veh)), dnu) - vm.free_wrench(veh, nu, rot) - thrust - reaction)
+                          ca.mtimes(vm.mass_matrix(veh), dnu) - vm.free_wrench(veh, nu, rot) - thrust - reaction)
     zero = ca.SX.zeros(n + 6)
     sol = ca.solve(ca.jacobian(residual, z), -ca.substitute(residual, z, zero))
     react = ca.substitute(reaction, z, sol)

@@ -14,9 +14,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..description.vehicle import Vehicle
+from ..description.vehicle import GRAVITY, Vehicle
 
-G = 9.81     # m/s^2, world gravity magnitude (world z up)
+G = GRAVITY  # m/s^2, world gravity magnitude (world z up)
+
+
+def _ca(value):
+    """A field as a CasADi matrix: DM of a number or tuple, or the symbol a fit put there (SX/MX)."""
+    return value if isinstance(value, (ca.SX, ca.MX)) else ca.DM(np.array(value, dtype=float))
 
 
 def quat_rotation(quat):
@@ -36,34 +41,42 @@ def quat_rate(quat, w):
     return 0.5 * ca.vertcat(-ca.dot(qv, w), qw * w + ca.cross(qv, w))
 
 
-def coriolis(m: np.ndarray, nu):
+def coriolis(m, nu):
     """C(nu) nu for a symmetric 6x6 M: (w x p, w x h + v x p), (p, h) = M nu."""
-    ph = ca.mtimes(ca.DM(m), nu)
+    ph = ca.mtimes(_ca(m), nu)
     v, w, p, h = nu[:3], nu[3:], ph[:3], ph[3:]
     return ca.vertcat(ca.cross(w, p), ca.cross(w, h) + ca.cross(v, p))
 
 
 def damping(veh: Vehicle, nu):
     """D(nu) nu, diagonal linear and quadratic: N, N m."""
-    lin, quad = ca.DM(veh.linear_damping), ca.DM(veh.quadratic_damping)
+    lin, quad = _ca(veh.linear_damping), _ca(veh.quadratic_damping)
     return lin * nu + quad * ca.fabs(nu) * nu
 
 
 def restoring(veh: Vehicle, rot):
-    """Weight at the CG and buoyancy at the CB as a body wrench (N, N m) for body-to-world ``rot``."""
+    """Weight at the CG and buoyancy at the CB as a body wrench (N, N m) for body-to-world ``rot``:
+    the vehicle's and every fixed body's ([[vehicle.body]]), each at its own centres."""
     up = ca.mtimes(rot.T, ca.DM([0.0, 0.0, 1.0]))        # world up in the body frame
-    f_w, f_b = -veh.mass * G * up, veh.buoyancy * up
-    return ca.vertcat(f_w + f_b, ca.cross(ca.DM(veh.cg), f_w) + ca.cross(ca.DM(veh.cb), f_b))
+    parts = [(veh.mass, veh.cg, veh.buoyancy, veh.cb)] + [(b.mass, b.com, b.buoyancy, b.cob) for b in veh.bodies]
+    force, moment = ca.DM.zeros(3), ca.DM.zeros(3)
+    for mass, cg, buoyancy, cb in parts:
+        f_w, f_b = -mass * G * up, buoyancy * up
+        force = force + f_w + f_b
+        moment = moment + ca.cross(_ca(cg), f_w) + ca.cross(_ca(cb), f_b)
+    return ca.vertcat(force, moment)
 
 
-def mass_matrix(veh: Vehicle) -> np.ndarray:
-    """M = M_RB + M_A (6x6, about the body origin)."""
+def mass_matrix(veh: Vehicle):
+    """M = M_RB + M_A (6x6, about the body origin): numpy, or SX/MX where a fit made the added mass a symbol."""
+    if isinstance(veh.added_mass, (ca.SX, ca.MX)):
+        return ca.DM(veh.rigid_mass_matrix()) + veh.added_mass
     return veh.rigid_mass_matrix() + np.array(veh.added_mass)
 
 
 def free_wrench(veh: Vehicle, nu, rot):
     """Everything but inertia, thrust and arm: -C_RB nu - C_A nu - D nu + tau_g (N, N m)."""
-    return (-coriolis(veh.rigid_mass_matrix(), nu) - coriolis(np.array(veh.added_mass), nu)
+    return (-coriolis(veh.rigid_mass_matrix(), nu) - coriolis(veh.added_mass, nu)
             - damping(veh, nu) + restoring(veh, rot))
 
 
