@@ -52,7 +52,7 @@ roll = "roll"
 pitch = "pitch"
 z = "z_pose"
 """
-PARTS = ("loo", "hand", "fitted", "bluerov", "mixed", "cost")
+PARTS = ("loo", "hand", "fitted", "bluerov", "mixed", "baselines", "cost")
 # The experimenters' own simulation, scored the same way on other trials of the campaign (issue 29)
 EXPERIMENTERS = {"roll_rms_deg": 1.3, "pitch_rms_deg": 2.3}
 
@@ -106,6 +106,36 @@ def _shifted(trial, hand, offset):
     return replace(trial, joints=replace(trial.joints, t=trial.joints.t + d)) if d else trial
 
 
+def baselines(hand, data) -> dict:
+    """What the arm-still baselines show: each sensor's attitude, its spread and drift over the record, and the
+    centre of buoyancy the static step gets from their rest windows alone against from every rest window."""
+    from codegen.identification import rig
+    from codegen.simulation.prescribed import smoothed
+    out = {}
+    for d in (d for d in data if d.start_time is None):
+        entry = {"duration_s": float(d.joints.t[-1] - d.joints.t[0])}
+        for key, sensor, valid in (("imu", d.imu, None), ("mocap", d.mocap, d.mocap_valid)):
+            keep = np.ones(len(sensor.t), bool) if valid is None else valid
+            for name in ("roll", "pitch"):
+                x, t = getattr(sensor, name)[keep], sensor.t[keep]
+                entry[f"{key}_{name}"] = {"mean_deg": float(np.degrees(x.mean())), "std_deg": float(np.degrees(x.std())),
+                                          "drift_deg_per_min": float(np.degrees(np.polyfit(t, x, 1)[0]) * 60)}
+        out[d.name] = entry
+    affine = rig.reaction_affine(hand)
+    veh = replace(hand.vehicle, buoyancy=rig.heave_buoyancy(hand, data)["buoyancy_N"])
+    for label, subset in (("baselines only", [d for d in data if d.start_time is None]), ("every rest window", data)):
+        rests = []
+        for d in subset:
+            motion = smoothed(d.joints.t, d.joints.q)
+            for lo, hi in rig.rest_windows(d, motion):
+                k = (d.imu.t >= lo) & (d.imu.t <= hi)
+                rests.append((motion(np.array([0.5 * (lo + hi)]))[0][:, 0], float(d.imu.roll[k].mean()),
+                              float(d.imu.pitch[k].mean())))
+        cb, info = rig.static_cb(hand, veh, affine, rests)
+        out[f"cb from {label}"] = {"cb_m": cb.tolist(), **info}
+    return out
+
+
 def _with_vehicle(hand: str, example: str) -> str:
     """The hand sidecar with the BlueROV2 example's vehicle values (no fixed bodies), the mount kept."""
     keys = ("mass", "inertia", "cg", "cb", "buoyancy", "added_mass", "linear_damping", "quadratic_damping")
@@ -152,6 +182,8 @@ def main() -> None:
             side.write_text(_with_vehicle(HAND.read_text(), BLUEROV[1].read_text()))
             mixed = _load(URDF, side)
             result["hinsdale_arm_bluerov_vehicle"] = {"scores": _scores(mixed, data)}
+    if "baselines" in parts:
+        result["baselines_pin"] = baselines(hand, data)
     if "cost" in parts:
         t0 = time.perf_counter()
         fit_rig(hand, data, progress=lambda m: None)

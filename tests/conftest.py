@@ -85,6 +85,12 @@ TIERS = {
     "test_parameters.py::test_campaign_library_reads_p_at_the_offsets_python_writes": (SLOW,),
     "test_plant.py::test_default_integrator_within_tolerance_of_fine_rk4": (SLOW,),
     "test_plc.py": (SLOW, TOOLS),
+    "test_pool.py": (SLOW,),
+    "test_pool.py::test_copied_trials_are_the_recorded_files": (),
+    "test_pool.py::test_fixed_bodies_are_point_masses_and_buoyancies_in_the_vehicle": (),
+    "test_pool.py::test_recorded_logs_map_columns_offsets_and_signs": (),
+    "test_pool.py::test_bad_rig_sidecar_is_refused_by_name": (),
+    "test_pool.py::test_heave_drift_gives_the_buoyancy_of_the_steady_speed": (),
     "test_reliability.py::test_fuzz_generated_code": (SLOW, TOOLS),
     "test_reliability.py::test_fuzz_harness_readers": (SLOW, TOOLS),
     "test_reliability.py::test_sanitized_harness_runs_default_scenario_clean": (SLOW,),
@@ -128,7 +134,7 @@ FILE_SECONDS = {"test_campaign.py": 250, "test_parameters.py": 200, "test_fmu.py
                 "test_vehicle.py": 60, "test_identification.py": 60, "test_urdf.py": 60, "test_new_arm.py": 60,
                 "test_emitter_fuzz.py": 60, "test_package.py": 60, "test_rls.py": 50, "test_header.py": 40,
                 "test_harness_inputs.py": 40, "test_loader_fuzz.py": 30, "test_p_star_table.py": 30,
-                "test_base_wrench.py": 30, "test_drives.py": 30, "test_hang_c.py": 100, "test_hang_plan.py": 15}
+                "test_base_wrench.py": 30, "test_drives.py": 30, "test_pool.py": 120, "test_hang_c.py": 100, "test_hang_plan.py": 15}
 FILE_DEFAULT_S = 0.5
 
 # What .ci/run installs (Debian packages, the test extra, matiec): the one list of what CI must have.
