@@ -22,9 +22,8 @@ from codegen.commands.cli import main
 from codegen.description.load import load_setup
 from codegen.description.recorded import read_joint_log, read_trials
 from codegen.description.schema import ArmFileError
-from codegen.identification.rig import (FIT_STEP, Replays, RigFitError, fit_rig, heave_buoyancy, reaction_affine,
-                                        with_values, SIM_PARAMETERS, OFFSET)
-from codegen.identification.rig_data import load_trial, replay_scores, score
+from codegen.identification.rig import OFFSET, SIM_PARAMETERS, Replays, RigFitError, heave_buoyancy, reaction_affine
+from codegen.identification.rig_data import load_trial, score
 from codegen.model import vehicle as vm
 from codegen.model.passive import attitude_quaternion
 from codegen.simulation.prescribed import IMU_COLUMNS, REPLAY_STEP, respond, smoothed

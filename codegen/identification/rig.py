@@ -43,7 +43,7 @@ from ..model import vehicle as vm
 from ..model.passive import (AFFINE_SIZE, attitude_quaternion, frozen_response_ode, parametric_response_ode,
                              reaction_affine, rk4_step)
 from ..simulation.prescribed import smoothed
-from .rig_data import MOCAP_FAULT, SCORE_PRE, TrialData
+from .rig_data import SCORE_PRE, TrialData
 
 FIT_STEP = 0.04          # s, the fit's RK4 step (against 5 ms: < 0.02 deg on the development trials)
 FIT_SAMPLE = 0.05        # s, residual samples of motion capture used by the fit (it records ~100 Hz)
