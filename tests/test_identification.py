@@ -4,6 +4,10 @@ rank defects; the written description read back; bad inputs refused with exit 2,
 from __future__ import annotations
 
 import json
+import os
+import platform
+import subprocess
+import sys
 import tomllib
 import warnings
 from dataclasses import replace
@@ -26,23 +30,27 @@ from codegen.simulation.derived import check_limits
 from codegen.simulation.harness_io import write_log
 from codegen.simulation.recorded import recorded_run, true_plant
 from codegen.simulation.trajectory import load_trajectory
+from tests.tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
 GOAL = 0.05               # identifiable coefficients within 5 % of the truth (issue 21)
 HELD_OUT_R2 = 0.999       # torque R^2 on the held-out window, rows where the motor moves
 EXCITATION_S = 6.0        # s, shorter than the published 8 s run to keep the test under a minute
-EXCITE_BUDGET = 120.0     # s: ample, so that the iteration limit, not the clock, ends the optimiser
 MAX_CONDITION = 100.0     # of the optimised excitation's scaled regressor
 SEED = 5
+# two OpenBLAS kernels every x86-64 with AVX2 runs (numpy's wheels carry a DYNAMIC_ARCH OpenBLAS that
+# OPENBLAS_CORETYPE forces), and how far the excitations they give may differ: the largest coefficient
+# difference over the largest coefficient (measured 2.4e-4 Haswell vs SkylakeX, 7.8e-5 vs Sandybridge;
+# another local optimum differs by the coefficients' own size)
+KERNELS = ("Haswell", "Sandybridge")
+KERNEL_SPREAD = 1e-2
 
 
-@pytest.fixture(scope="module")
-def puma_run(tmp_path_factory):
-    """The built-in arm: an excitation, a plant at seeded true factors, its sensor log (CSV)."""
-    folder = tmp_path_factory.mktemp("ident")
-    setup = default_setup()
-    ex = excite(setup, EXCITATION_S, seed=SEED, budget=EXCITE_BUDGET)
+def recorded_excitation(folder: Path, setup):
+    """An excitation of the arm, a plant at seeded true factors, its sensor log (CSV) in ``folder``:
+    (excitation, trajectory file, log file, truth, (t, q, x2, current))."""
+    ex = excite(setup, EXCITATION_S, seed=SEED)
     trajectory = folder / "excitation.toml"
     trajectory.write_text(trajectory_text(setup, ex))
     plant_setup, plant_p, truth = true_plant(setup, SEED)
@@ -50,7 +58,51 @@ def puma_run(tmp_path_factory):
     t, q, x2, current = recorded_run(plant_setup, ref, plant_p)
     log = folder / "recorded.csv"
     write_recorded(log, setup.arm, t, q, current, x2)
-    return setup, ex, trajectory, log, truth, (t, q, x2, current)
+    return ex, trajectory, log, truth, (t, q, x2, current)
+
+
+@pytest.fixture(scope="module")
+def puma_run(tmp_path_factory):
+    """The built-in arm: an excitation, a plant at seeded true factors, its sensor log (CSV)."""
+    setup = default_setup()
+    return setup, *recorded_excitation(tmp_path_factory.mktemp("ident"), setup)
+
+
+def identified_in(folder: str) -> dict:
+    """The built-in arm's excitation coefficients and the entries identified on its log (for a
+    subprocess under a forced BLAS kernel)."""
+    setup = default_setup()
+    ex, _, log, _, _ = recorded_excitation(Path(folder), setup)
+    ident = identify(setup, read_log(log, setup.arm))
+    return {"coefficients": np.concatenate([ex.a.ravel(), ex.b.ravel()]).tolist(),
+            "identified": sorted(e.name for e in ident.fit.entries if e.identifiable)}
+
+
+def test_the_same_entries_are_identified_under_two_openblas_kernels(tmp_path):
+    """The excitation's optimiser once landed on another local optimum under another BLAS kernel
+    (4 entries identified instead of 8): its design (excite.py) must not hang on the last bits."""
+    if platform.machine() != "x86_64":
+        pytest.skip(f"OPENBLAS_CORETYPE {', '.join(KERNELS)}: x86-64 kernels, this is {platform.machine()}")
+    runs = {}
+    for kernel in KERNELS:
+        folder = tmp_path / kernel
+        folder.mkdir()
+        env = {**os.environ, "OPENBLAS_CORETYPE": kernel, "OPENBLAS_VERBOSE": "2"}
+        code = f"import json, sys; from tests.test_identification import identified_in; " \
+               f"print(json.dumps(identified_in({str(folder)!r})))"
+        done = subprocess.run([sys.executable, "-W", "ignore", "-c", code], cwd=REPO, env=env, capture_output=True,
+                              text=True, timeout=600)
+        assert done.returncode == 0, done.stderr[-2000:]
+        if f"Core: {kernel}" not in done.stdout + done.stderr:
+            pytest.skip(f"numpy's BLAS did not take OPENBLAS_CORETYPE={kernel} (not a DYNAMIC_ARCH OpenBLAS)")
+        runs[kernel] = json.loads(done.stdout.strip().splitlines()[-1])
+    first, second = (runs[k] for k in KERNELS)
+    assert first["identified"] == second["identified"], \
+        f"identified under {KERNELS[0]}: {first['identified']}; under {KERNELS[1]}: {second['identified']}"
+    a, b = np.array(first["coefficients"]), np.array(second["coefficients"])
+    spread = np.abs(a - b).max() / np.abs(a).max()
+    assert spread <= KERNEL_SPREAD, f"the excitations differ by {spread:.3g} of the largest coefficient " \
+                                    f"(> {KERNEL_SPREAD:g}) under {' and '.join(KERNELS)}"
 
 
 def test_identifiable_coefficients_are_within_the_goal(puma_run):
@@ -113,7 +165,7 @@ def test_declared_limits_bound_the_excitation(tmp_path):
     for link, (lo, hi, v) in zip(d["link"], limits):
         link["limit"] = {"lower": lo, "upper": hi, "velocity": v}
     setup = setup_from_dict(d, "cartesian4")
-    ex = excite(setup, 3.0, budget=120.0, starts=1)
+    ex = excite(setup, 3.0, starts=1)
     path = tmp_path / "x.toml"
     path.write_text(trajectory_text(setup, ex))
     check_limits(setup, load_trajectory(path, setup), str(path))       # raises when a joint leaves its limits

@@ -1,26 +1,41 @@
-"""Excitation trajectories: a finite Fourier series per joint whose coefficients minimise the
-condition number of the stacked regressor, within the joint limits and speeds.
+"""Excitation trajectories: a finite Fourier series per joint whose coefficients make the identified
+coefficients' variances small, within the joint limits and speeds.
 
 ``q_i(t) = c_i + sum_k [a_ik / (w k) sin(w k t) - b_ik / (w k) cos(w k t)]``, w = 2 pi / T over the
 duration T (one period: the motion ends where it starts). ``a_i1`` and ``b_i1`` are eliminated so that
 the speed and the acceleration are zero at t = 0 and T (at rest, as the run's reference starts), and
-``c_i`` puts q(0) on the joint's centre. Position and speed are linear in the coefficients, so the
-limits are linear inequality constraints on a sample grid; the objective, the log of the condition
-number of the column-scaled regressor over the columns that random states show independent, is
-minimised by scipy.optimize.minimize (SLSQP) from a few seeded starts, each with bounded iterations,
-stopped once a time budget is spent (the best point inside the limits seen so far is kept).
+``c_i`` puts q(0) on the joint's centre. Position, speed and acceleration are linear in the free
+coefficients x, so the limits are linear inequality constraints on a sample grid.
+
+The objective is the mean, over the columns that random states show independent, of
+``log [(E^T E)^-1]_kk`` with E the regressor on the grid, each column times its entry's file value:
+the log variance of each estimate relative to its value per unit torque noise, what ``identify``
+judges (a standard error above 5 % of the estimate is not identifiable). Unlike the condition number
+of the column-scaled regressor it rewards amplitude (more torque, less variance) as well as
+independent columns. scipy.optimize.minimize (SLSQP) minimises it from a few seeded starts, each to
+convergence or MAX_ITER iterations (a budget of iterations, the same on every machine); the best
+result is kept.
+
+What the design identifies must not hang on the last bits of a BLAS. Coulomb friction's sign(x2)
+makes the regressor jump wherever a sample's motor speed crosses zero, and SLSQP's path over such
+jumps went to another local optimum under another OpenBLAS kernel; the design's regressor has
+tanh(x2 / COULOMB_WIDTH) instead (the width: the motor speed below which ``identify`` leaves rows
+out), and the gradient is a central difference of relative step FD_STEP (rounding reaches it as
+eps / FD_STEP, not eps / sqrt(eps)). tests/test_identification.py runs the excitation under two
+forced OpenBLAS kernels and checks that the same entries are identified.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 from scipy.linalg import qr
 from scipy.optimize import minimize
 
 from ..description.settings import Setup
 from ..model.regressor import identifiable_entries, regressor
+from .estimate import MIN_MOTOR_SPEED
 
 HARMONICS = 5
 DEFAULT_RANGE = {"revolute": 1.0, "prismatic": 0.1}     # rad | m either side of the centre, no limit given
@@ -28,8 +43,10 @@ DEFAULT_SPEED = {"revolute": 1.0, "prismatic": 0.2}     # rad/s | m/s, no limit 
 LIMIT_SHARE = 0.85        # of the range and speed the series may use (the run's interpolation overshoots)
 GRID = 120                # samples of one period for the objective and the constraints
 STARTS = 3
-BUDGET = 60.0             # s for all starts: the optimiser stops once it is spent
-MAX_ITER = 60             # SLSQP iterations per start
+MAX_ITER = 100            # SLSQP iterations per start at most (the budget; starts converge in about 15-30)
+FTOL = 1e-6               # SLSQP's convergence: change of the objective (a log variance) per iteration
+FD_STEP = 1e-4            # relative step of the objective's central-difference gradient
+COULOMB_WIDTH = MIN_MOTOR_SPEED   # rad/s of motor speed: the design's Coulomb law tanh(x2 / this)
 WAYPOINT_PERIOD = 0.02    # s, spacing of the written waypoints
 EFFECT_TOL = 1e-4         # relative torque (and QR pivot) of a column the objective keeps
 
@@ -95,61 +112,70 @@ def _independent_columns(reg, entries, n, rng) -> np.ndarray:
     return np.sort(live[piv[d > EFFECT_TOL * d[0]]])
 
 
-class _Spent(Exception):
-    """The time budget ran out inside a start."""
+def smooth_sign(x2):
+    """The design's Coulomb law of the motor speed x2 (rad/s): tanh(x2 / COULOMB_WIDTH)."""
+    return ca.tanh(x2 / COULOMB_WIDTH)
 
 
-def excite(setup: Setup, duration: float, seed: int = 0, budget: float = BUDGET,
-           starts: int = STARTS) -> Excitation:
-    """The Fourier series of ``duration`` s (one period) with the smallest condition number found."""
+def _basis(duration: float, n: int):
+    """q - centre, qd, qdd on the grid per free coefficient: (3, GRID n, m_free), rows sample-major."""
+    t = np.linspace(0.0, duration, GRID, endpoint=False)
+    unit = np.eye(2 * n * (HARMONICS - 1))
+    rows = [Excitation(duration, np.zeros(n), *_full(e, n), np.nan, ()).evaluate(t) for e in unit]
+    return np.stack([np.stack([r[j].ravel() for r in rows], axis=-1) for j in range(3)])
+
+
+def _on_grid(mapped, centre, basis, x):
+    """The regressor on the grid at coefficients x: (GRID n, entries), rows sample-major."""
+    n = len(centre)
+    q, qd, qdd = ((b @ x).reshape(GRID, n).T for b in basis)
+    z = np.zeros((3, GRID))
+    y = np.array(mapped(q + centre[:, None], qd, qdd, z, z, z, z)[0])     # (n, GRID entries)
+    return y.reshape(n, GRID, -1).transpose(1, 0, 2).reshape(GRID * n, -1)
+
+
+def log_variances(y, scale) -> np.ndarray:
+    """log [(E^T E)^-1]_kk of E = y scale: each estimate's variance relative to its value squared,
+    per unit torque noise (inf for a column the others determine)."""
+    _, s, vt = np.linalg.svd(y * scale, full_matrices=False)
+    with np.errstate(divide="ignore"):
+        return np.log(((vt / s[:, None]) ** 2).sum(axis=0))
+
+
+def _condition(y) -> float:
+    s = np.linalg.svd(y / np.maximum(np.linalg.norm(y, axis=0), 1e-300), compute_uv=False)
+    return float(s[0] / max(s[-1], 1e-300))
+
+
+def excite(setup: Setup, duration: float, seed: int = 0, starts: int = STARTS,
+           iterations: int = MAX_ITER) -> Excitation:
+    """The Fourier series of ``duration`` s (one period) with the smallest mean log variance found
+    from ``starts`` seeded starts of at most ``iterations`` SLSQP iterations each."""
     arm = setup.arm
     n, entries = arm.n, identifiable_entries(arm)
-    reg = regressor(arm, entries)
+    design = regressor(arm, entries, sign=smooth_sign)
     rng = np.random.default_rng(seed)
-    cols = _independent_columns(reg, entries, n, rng)
+    cols = _independent_columns(design, entries, n, rng)
+    scale = np.array([abs(entries[k].nominal) for k in cols])      # non-zero: a zero one has no effect
     centre, half, speed = bounds(setup)
-    t = np.linspace(0.0, duration, GRID, endpoint=False)
-    mapped = reg.map(GRID)
-    z = np.zeros((3, GRID))
-
-    def trajectory(x):
-        a, b = _full(x, n)
-        return Excitation(duration, centre, a, b, np.nan, ())
-
-    def objective(x):
-        q, qd, qdd = trajectory(x).evaluate(t)
-        y = np.array(mapped(q.T, qd.T, qdd.T, z, z, z, z)[0]).reshape(n, GRID, -1).transpose(1, 0, 2)
-        y = y.reshape(-1, len(entries))[:, cols]
-        y = y / np.maximum(np.linalg.norm(y, axis=0), 1e-300)
-        s = np.linalg.svd(y, compute_uv=False)
-        return float(np.log(s[0] / max(s[-1], 1e-300)))
-
-    m_free = 2 * n * (HARMONICS - 1)
-    basis = np.eye(m_free)                      # q and qd are linear in x: constraint rows from unit vectors
-    q_rows = np.stack([trajectory(e).evaluate(t)[0] - centre for e in basis], axis=-1)    # (K, n, m_free)
-    qd_rows = np.stack([trajectory(e).evaluate(t)[1] for e in basis], axis=-1)
-    lin = np.concatenate([q_rows.reshape(-1, m_free) / np.tile(half, GRID)[:, None],
-                          qd_rows.reshape(-1, m_free) / np.tile(speed, GRID)[:, None]])
+    basis, mapped = _basis(duration, n), design.map(GRID)
+    lin = np.concatenate([basis[0] / np.tile(half, GRID)[:, None], basis[1] / np.tile(speed, GRID)[:, None]])
     cons = [{"type": "ineq", "fun": lambda x: 1.0 - lin @ x, "jac": lambda x: -lin},
             {"type": "ineq", "fun": lambda x: 1.0 + lin @ x, "jac": lambda x: lin}]
-    best, deadline = [np.inf, None], time.monotonic() + budget
 
-    def tracked(x):                             # keeps the best feasible point seen; stops at the deadline
-        value = objective(x)
-        if value < best[0] and np.all(np.abs(lin @ x) <= 1.0 + 1e-9):
-            best[:] = [value, x.copy()]
-        if time.monotonic() > deadline and best[1] is not None:
-            raise _Spent
-        return value
+    def objective(x):
+        return float(np.mean(log_variances(_on_grid(mapped, centre, basis, x)[:, cols], scale)))
+    found = []
     for _ in range(starts):
-        x0 = rng.normal(size=m_free)
+        x0 = rng.normal(size=lin.shape[1])
         x0 *= 0.5 / np.abs(lin @ x0).max()      # inside the limits, at half of them
-        try:
-            minimize(tracked, x0, method="SLSQP", constraints=cons, options={"maxiter": MAX_ITER, "ftol": 1e-4})
-        except _Spent:
-            break
-    a, b = _full(best[1], n)
-    return Excitation(duration, centre, a, b, float(np.exp(best[0])), tuple(entries[k].name for k in cols))
+        x = minimize(objective, x0, jac="3-point", method="SLSQP", constraints=cons,
+                     options={"maxiter": iterations, "ftol": FTOL, "finite_diff_rel_step": FD_STEP}).x
+        x = x / max(1.0, np.abs(lin @ x).max())  # SLSQP may end a hair outside a limit: back on it
+        found.append((objective(x), x))
+    x = min(found, key=lambda f: f[0])[1]
+    y = _on_grid(regressor(arm, entries).map(GRID), centre, basis, x)[:, cols]
+    return Excitation(duration, centre, *_full(x, n), _condition(y), tuple(entries[k].name for k in cols))
 
 
 def trajectory_text(setup: Setup, ex: Excitation) -> str:

@@ -33,11 +33,12 @@ def identifiable_entries(arm: Arm, names=None):
     return arm_entries(arm, names=names)
 
 
-def delivered_torque(arm: Arm, q, qd, qdd, base, p_arm: Arm):
-    """tau_m = rnea + i_p (k_v x2 + M_fr sign(x2)) of ``p_arm`` (the arm with p in its fields), N m | N."""
+def delivered_torque(arm: Arm, q, qd, qdd, base, p_arm: Arm, sign=ca.sign):
+    """tau_m = rnea + i_p (k_v x2 + M_fr sign(x2)) of ``p_arm`` (the arm with p in its fields), N m | N;
+    ``sign``: Coulomb friction's sign law of the motor speed x2 (the model's ``ca.sign`` unless told)."""
     i_p = drive_param(arm, "i_p")
     x2 = i_p * qd
-    friction = drive_param(p_arm, "k_v") * x2 + drive_param(p_arm, "M_fr") * ca.sign(x2)
+    friction = drive_param(p_arm, "k_v") * x2 + drive_param(p_arm, "M_fr") * sign(x2)
     return rnea(p_arm, q, qd, qdd, base) + i_p * friction
 
 
@@ -51,17 +52,18 @@ def delivered_torque_function(arm: Arm, entries=None) -> ca.Function:
                        ["q", "qd", "qdd", *VEHICLE_INPUTS, "p"], ["tau_m"], {"cse": True})
 
 
-def regressor(arm: Arm, entries=None) -> ca.Function:
+def regressor(arm: Arm, entries=None, sign=ca.sign) -> ca.Function:
     """(q, qd, qdd, v0, w0, dw0, a0) -> (Y [n x len(p)], tau0 [n]): ``tau_m = tau0 + Y p``.
 
     Y is the Jacobian of the delivered torque with respect to p, evaluated at p = 0 (it does not
     depend on p: tau_m is linear in it); tau0 is what the model predicts with every identified
     coefficient at 0 (rigid body, buoyancy, rotor-free load). Units: column k of Y in the torque's
-    unit per unit of entry k."""
+    unit per unit of entry k. ``sign``: Coulomb friction's sign law (``ca.sign``, the model's; the
+    excitation design passes a smooth one, ``identification.excite``)."""
     entries = identifiable_entries(arm) if entries is None else entries
     q, qd, qdd, base = _symbols(arm)
     p = symbols(entries)
-    tau = delivered_torque(arm, q, qd, qdd, base, apply(arm, entries, p))
+    tau = delivered_torque(arm, q, qd, qdd, base, apply(arm, entries, p), sign)
     zero = ca.DM.zeros(p.numel())
     y = ca.substitute(ca.jacobian(tau, p), p, zero)
     tau0 = ca.substitute(tau, p, zero)
