@@ -141,10 +141,12 @@ def _cmd_faults(args) -> int:
     cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
     out = _out_dir(args.out)
     setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
-    summary = run_faults(setup, out, cases, trajectory=args.trajectory)
-    bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
-    print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
-    return 1 if bad else 0
+    summary = run_faults(setup, out, cases, trajectory=args.trajectory, nominal_mm=args.nominal_mm)
+    print(f"wrote {out}/faults.json")
+    if summary["failed"]:
+        print(f"failed (out of bound, a non-finite voltage or C != Python): {', '.join(summary['failed'])}",
+              file=sys.stderr)
+    return 1 if summary["failed"] else 0
 
 
 def _arm_args(args) -> list[str]:
@@ -301,6 +303,10 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     f.add_argument("--results", dest="out", help=argparse.SUPPRESS)
     f.add_argument("--only", help="run one fault case by name: " + ", ".join(c.name for c in FAULT_CASES))
     f.add_argument("--trajectory", help=trajectory_help)
+    f.add_argument("--nominal-mm", type=_positive_float, help="the arm's fault-free max gripper error you "
+                   "expect (mm, e.g. from an accepted run): the bounds scale with it and the fault-free case is "
+                   "judged too (default: the built-in arm's 1.171 mm on the built-in arm and the paper's path; "
+                   "elsewhere the bounds scale with the measured one). Exit 1 when a case fails")
     f.set_defaults(func=_cmd_faults)
     b = command("bench", "per-call times, op counts, peers, closed-loop speed, scaling", "results",
                 "output folder for bench.json and scaling.png (default: results)")
@@ -351,7 +357,7 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     i.add_argument("--holdout", metavar="T0:T1", help="held-out window, s (default: the log outside the fit window)")
     i.set_defaults(func=_cmd_identify)
     x = command("excite", "an excitation trajectory for identification: a Fourier series per joint with the "
-                "regressor's condition number minimised within the joint limits", None,
+                "identified coefficients' variances minimised within the joint limits", None,
                 "trajectory file to write (default: results/NAME_excitation.toml)")
     x.add_argument("--duration", type=_positive_float, required=True, help="s, one period of the series")
     x.add_argument("--seed", type=int, default=0, help="seed of the optimiser's starts (default 0)")

@@ -60,7 +60,8 @@ def quantize(q: float, counts: int) -> float:
     return step * math.floor(q / step + 0.5)
 
 
-# mm, the built-in arm's nominal ("none") max error when the bounds below were set (docs/figures/faults.json)
+# mm, the built-in arm's nominal ("none") max error on the paper's path, the millimetres the bounds below
+# are stated for (docs/figures/faults.json); tests/test_faults.py checks that the built-in arm still measures it
 NOMINAL_MM = 1.171
 
 
@@ -95,3 +96,14 @@ def bound_for(case: FaultCase, nominal_mm: float) -> float:
     scaled by that arm's nominal over the built-in arm's (NOMINAL_MM), never below the stated bound
     (the built-in arm keeps its millimetres; a less precise arm is judged against itself)."""
     return max(case.bound_mm, round(case.bound_mm * nominal_mm / NOMINAL_MM, 3))
+
+
+def case_bounds(cases, measured_mm: float, stated_mm: float | None) -> dict[str, float | None]:
+    """The bound (mm) each case is judged by; None: not judged. ``stated_mm``: the arm's nominal max
+    error stated beforehand (NOMINAL_MM on the built-in arm, where the bounds are the stated ones;
+    ``faults --nominal-mm`` for another arm): every case, the fault-free one too, is judged against
+    bound_for at that nominal, so a regression that makes every error larger fails. Without it the
+    bounds scale with the nominal ``measured_mm`` of this very run, and the fault-free case, their
+    reference, is not judged (it would always pass)."""
+    nominal = measured_mm if stated_mm is None else stated_mm
+    return {c.name: None if stated_mm is None and c.faults == NONE else bound_for(c, nominal) for c in cases}
