@@ -20,7 +20,9 @@ tests). Units are handed out longest first (ALONE's seconds, about a file's meas
 so that no long test starts last and the two workers finish together.
 
 In CI (``CI`` set), a skip whose reason names a tool or package that ``.ci/run`` installs
-(``CI_PROVIDES``) is turned into a failure: CI must run every test.
+(``CI_PROVIDES``) is turned into a failure: CI must run every test. That holds for a skip inside a
+test or its fixtures and for one that skips a whole file at collection (a module-level
+``pytest.importorskip("pinocchio")``): the file's collection then fails.
 """
 import os
 import shutil
@@ -56,6 +58,7 @@ TIERS = {
     "test_export.py::test_casadi_calling_convention_reads_null_inputs_as_zero_and_skips_null_outputs": (SLOW,),
     "test_extras.py::test_run_without_the_plots_extra_writes_everything_but_the_figure": (SLOW,),
     "test_faults.py": (SLOW,),
+    "test_faults.py::test_bounds_are_judged_at_a_stated_nominal_and_scale_with_the_measured_one_only_without": (),
     "test_fmu.py": (SLOW,),
     "test_identification.py": (SLOW,),
     "test_rls.py": (SLOW,),
@@ -87,6 +90,7 @@ TIERS = {
     "test_plc.py": (SLOW, TOOLS),
     "test_reliability.py::test_fuzz_generated_code": (SLOW, TOOLS),
     "test_reliability.py::test_fuzz_harness_readers": (SLOW, TOOLS),
+    "test_reliability.py::test_a_fuzz_run_is_repeated_input_for_input": (SLOW, TOOLS),
     "test_reliability.py::test_sanitized_harness_runs_default_scenario_clean": (SLOW,),
     "test_reliability.py::test_harness_under_valgrind": (SLOW, TOOLS),
     "test_reliability.py::test_generating_twice_is_byte_identical": (SLOW,),
@@ -135,7 +139,56 @@ FILE_DEFAULT_S = 0.5
 # A skip whose reason names one of these fails in CI.
 CI_PROVIDES = ("cmake", "ctest", "gcc", "g++", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump",
                "qemu-system-arm", "cppcheck", "clang", "valgrind", "matiec", "iec2c", "PLCopen",
-               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data")
+               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data", "fmpy", "toppra")
+
+
+# The arms on which the claims made for every generated file (only <math.h>, no malloc, no mutable
+# static, header macros that size every call and alias-safe outputs, no double in float code) are
+# checked (tests/test_export.py, test_header.py, test_embedded.py): the committed puma3 folders and,
+# generated once per session, an arm with runtime parameters (every coefficient and setting in p), one
+# with a vehicle (hang mode) and a URDF chain. The generated ones are slow.
+CLAIM_ARMS = ("puma3", "runtime_p", "vehicle", "urdf")
+CLAIM_CASES = [(arm, precision) for arm in CLAIM_ARMS for precision in ("double", "float")]
+for _arm, _precision in (c for c in CLAIM_CASES if c[0] != "puma3"):
+    for _test in ("test_export.py::test_generated_code_uses_only_math_h", "test_export.py::test_no_static_mutable_state"):
+        TIERS[f"{_test}[{_arm}-{_precision}]"] = (SLOW,)
+
+
+def _claim_setup(arm: str, folder):
+    """The Setup of a CLAIM_ARMS arm (its files written to ``folder`` where it needs some)."""
+    from codegen.description.load import load_setup
+    from codegen.description.reader import setup_from_dict
+    from arms import prismatic_dict
+    from tools import REPO
+    if arm == "runtime_p":
+        d = {**prismatic_dict(), "parameters": {"runtime": ["fluid", "drive", "density", "controller"]}}
+        return setup_from_dict(d, "cartesian4_p")
+    if arm == "vehicle":
+        return load_setup(REPO / "examples" / "vehicles" / "puma3_hang.toml")
+    pytest.importorskip("yourdfpy")
+    (folder / "water.toml").write_text('[fluid]\nmedium = "water"\n')
+    return load_setup(REPO / "examples" / "vehicles" / "alpha5.urdf", folder / "water.toml")
+
+
+@pytest.fixture(scope="session")
+def generated_arms(tmp_path_factory):
+    """(arm of CLAIM_ARMS, precision) -> (setup, folder of its generated C): puma3's committed folders
+    (a test keeps them fresh), the others generated here once per session."""
+    import codegen
+    from codegen.commands.generate import generate
+    from tools import REPO
+    made = {}
+
+    def get(arm: str, precision: str):
+        if arm == "puma3":
+            return codegen.default_setup(), REPO / "generated" / ("puma3" if precision == "double" else "puma3_float")
+        if (arm, precision) not in made:
+            folder = tmp_path_factory.mktemp(f"{arm}_{precision}")
+            setup = _claim_setup(arm, folder)
+            generate(setup, folder / "out", precision)
+            made[arm, precision] = setup, folder / "out"
+        return made[arm, precision]
+    return get
 
 
 def _keys(nodeid: str) -> tuple:
@@ -197,12 +250,23 @@ def ci_must_run(reason: str) -> bool:
     return bool(os.environ.get("CI")) and any(tool in reason for tool in CI_PROVIDES)
 
 
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_makereport(item, call):
-    outcome = yield
-    report = outcome.get_result()
+def _fail_a_ci_skip(report, what: str) -> None:
+    """A skipped test or collection report whose reason CI provides becomes a failure."""
     if report.skipped and isinstance(report.longrepr, tuple):
         reason = str(report.longrepr[2])
         if ci_must_run(reason):
             report.outcome = "failed"
-            report.longrepr = f"CI must run this test (.ci/run installs what it needs), but it skipped: {reason}"
+            report.longrepr = f"CI must run {what} (.ci/run installs what it needs), but it skipped: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _fail_a_ci_skip(outcome.get_result(), "this test")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """A file skipped whole at collection never reaches pytest_runtest_makereport."""
+    outcome = yield
+    _fail_a_ci_skip(outcome.get_result(), f"the tests of {collector.nodeid}")

@@ -15,7 +15,12 @@ from arms import default_dict, to_toml
 from tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
-pytest.importorskip("yourdfpy")
+
+
+@pytest.fixture
+def urdf_reader():
+    """The URDF cases need yourdfpy (the urdf extra); the arm-file and trajectory cases need nothing."""
+    pytest.importorskip("yourdfpy")
 
 INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
 
@@ -153,6 +158,7 @@ URDF_CASES = {
 
 
 @pytest.mark.parametrize("case", URDF_CASES)
+@pytest.mark.usefixtures("urdf_reader")
 def test_bad_urdf_is_refused_through_the_cli(case, tmp_path, capsys):
     text, fragment = URDF_CASES[case]
     package = tmp_path / "x"
@@ -168,6 +174,7 @@ def test_bad_urdf_is_refused_through_the_cli(case, tmp_path, capsys):
     refused(["generate", str(path), "--out", str(out)], capsys, out, fragment)
 
 
+@pytest.mark.usefixtures("urdf_reader")
 def test_sidecar_name_too_long_is_refused(tmp_path, capsys):
     urdf = tmp_path / "r.urdf"
     urdf.write_text(two_links())
@@ -177,6 +184,7 @@ def test_sidecar_name_too_long_is_refused(tmp_path, capsys):
     refused(["generate", str(urdf), "--hydro", str(hydro), "--out", str(out)], capsys, out, "'name'")
 
 
+@pytest.mark.usefixtures("urdf_reader")
 def test_good_mesh_inside_the_package_still_loads(tmp_path, capsys):
     """The refusals above are not a blanket refusal: a small binary STL beside the URDF is read."""
     (tmp_path / "ok.stl").write_bytes(binary_stl(4))
@@ -230,6 +238,7 @@ def test_scenario_too_long_for_a_table_is_refused_before_anything_is_built(tmp_p
 DEEP = "x = " + "[" * 100000 + "]" * 100000 + "\n"     # tomllib's recursion: RecursionError before
 
 
+@pytest.mark.usefixtures("urdf_reader")
 def test_toml_nested_too_deeply_is_a_message_in_every_toml_loader(tmp_path, capsys):
     deep = tmp_path / "deep.toml"
     deep.write_text(DEEP)
@@ -241,6 +250,7 @@ def test_toml_nested_too_deeply_is_a_message_in_every_toml_loader(tmp_path, caps
     refused(["run", "--trajectory", str(deep), "--out", str(out)], capsys, out, "nested too deeply")
 
 
+@pytest.mark.usefixtures("urdf_reader")
 def test_mesh_that_is_a_fifo_is_refused_without_blocking(tmp_path, capsys):
     import os
     os.mkfifo(tmp_path / "fifo.stl")
@@ -250,6 +260,7 @@ def test_mesh_that_is_a_fifo_is_refused_without_blocking(tmp_path, capsys):
     refused(["generate", str(urdf), "--out", str(out)], capsys, out, "not a regular file")
 
 
+@pytest.mark.usefixtures("urdf_reader")
 def test_long_link_name_is_named_once_not_repeated_in_every_message(tmp_path, capsys):
     """The long fuzz run's one URDF finding: a 5000-character link name was repeated in the next message."""
     urdf = tmp_path / "r.urdf"

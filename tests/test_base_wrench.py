@@ -14,8 +14,6 @@ from codegen.model.rnea import Base, forward_pass
 
 from arms import default_dict, no_fluid, pinocchio_model, prismatic_dict
 
-pin = pytest.importorskip("pinocchio")
-
 WRENCH_TOL = 1e-10      # N and N m, absolute, per component
 STATES = 100
 ARMS = {"puma3": default_dict, "cartesian4": prismatic_dict}
@@ -29,6 +27,7 @@ def random_state(rng, n):
 @pytest.mark.filterwarnings("ignore:.*triangle inequality")
 @pytest.mark.parametrize("name", ARMS)
 def test_rigid_base_wrench_matches_pinocchio_free_flyer(name):
+    pin = pytest.importorskip("pinocchio")        # this test only: the fluid and static ones need none
     d = no_fluid(ARMS[name]())
     arm = arm_from_dict(d, name)
     wrench = base_wrench(arm)

@@ -23,9 +23,6 @@ from codegen.simulation.trajectory import reference
 
 from arms import default_dict
 
-fmpy = pytest.importorskip("fmpy")
-from fmpy.validation import validate_fmu  # noqa: E402
-
 VERSIONS = (2, 3)
 UR5 = "ur_description/urdf/ur5_robot.urdf"
 COMPILED_PERIODS = 5000      # periods co-simulated with a binary rebuilt by `fmpy compile`
@@ -41,7 +38,19 @@ def generated(setup, folder):
 
 
 @pytest.fixture(scope="module")
-def puma(tmp_path_factory):
+def fmpy():
+    """FMPy (the fmu extra: generating an FMU needs it too); the two tests of what happens without
+    the fmu target or FMPy need none."""
+    return pytest.importorskip("fmpy")
+
+
+def validate_fmu(path) -> list:
+    from fmpy.validation import validate_fmu as validate
+    return validate(path)
+
+
+@pytest.fixture(scope="module")
+def puma(tmp_path_factory, fmpy):
     setup = load(None)
     return setup, generated(setup, tmp_path_factory.mktemp("puma_fmu"))
 
@@ -62,11 +71,12 @@ def ur5_urdf():
 
 
 def variables(fmu, causality):
+    import fmpy
     return [v.name for v in fmpy.read_model_description(str(fmu)).modelVariables if v.causality == causality]
 
 
 @pytest.mark.parametrize("fmi", VERSIONS)
-def test_default_arm_fmus_validate_and_name_the_header_ports(puma, fmi):
+def test_default_arm_fmus_validate_and_name_the_header_ports(puma, fmi, fmpy):
     plant, controller = puma[1][fmi]
     for fmu in (plant, controller):
         assert validate_fmu(str(fmu)) == [], f"{fmu.name} (FMI {fmi}): FMPy reports problems"
@@ -79,7 +89,7 @@ def test_default_arm_fmus_validate_and_name_the_header_ports(puma, fmi):
     assert (units["u[0]"], units["q[0]"], units["x2[0]"], units["I[0]"], units["p[0]"]) == ("V", "rad", "rad/s", "A", "m")
 
 
-def test_urdf_arm_fmus_validate(tmp_path):
+def test_urdf_arm_fmus_validate(fmpy, tmp_path):
     hydro = tmp_path / "hydro.toml"
     hydro.write_text("")
     setup = load(str(ur5_urdf()), str(hydro))
@@ -146,7 +156,7 @@ def shortened(ref, rows):
     return replace(ref, t=ref.t[:rows], q=ref.q[:rows], qd=ref.qd[:rows], qdd=ref.qdd[:rows], p=ref.p[:rows])
 
 
-def test_runtime_parameters_are_fmi_parameters_and_reach_the_c(tmp_path):
+def test_runtime_parameters_are_fmi_parameters_and_reach_the_c(fmpy, tmp_path):
     """The default arm with runtime = ["drive"]: k_v and M_fr of each drive are tunable parameters
     of both FMUs; with the plant's k_v off by K_V_FACTOR the FMU loop equals the Python loop (itself
     bit-identical to the C harness, tests/test_parameters.py) given the same p."""

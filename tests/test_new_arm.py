@@ -10,8 +10,6 @@ from codegen.simulation.closed_loop import RUNS, LoopFunctions, simulate
 from codegen.simulation.compare import error_stats
 from codegen.simulation.trajectory import reference
 
-pytest.importorskip("yourdfpy")
-
 SIDECAR = 'name = "ur10"\n[fluid]\nmedium = "water"\n'
 TRAJECTORY = """kind = "joint"
 waypoints = [[0.0, 0.0, -1.2, 1.0, 0.0, 0.0, 0.0],
@@ -21,6 +19,7 @@ waypoints = [[0.0, 0.0, -1.2, 1.0, 0.0, 0.0, 0.0],
 
 
 def ur10(tmp_path):
+    pytest.importorskip("yourdfpy")          # the URDF arms' tests; the built-in arm's need nothing
     files = [f for f in importlib.metadata.files("example-robot-data") or [] if str(f).endswith("ur10_robot.urdf")]
     if not files:
         pytest.skip("example-robot-data does not ship the UR10")
@@ -50,6 +49,7 @@ def test_derived_settings_make_the_observers_help_the_extended_law_on_the_panda(
     """A second arm with another inertia ratio (rho 11 against the UR10's 27 and the PUMA's 4.3): the
     committed example sidecar and trajectory."""
     from tools import REPO
+    pytest.importorskip("yourdfpy")
     files = [f for f in importlib.metadata.files("example-robot-data") or []
              if str(f).endswith("panda_description/urdf/panda.urdf")]
     if not files:
