@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from dataclasses import replace
 
@@ -45,7 +44,6 @@ voltage_limit = {{ dist = "uniform", low = 0.2, high = 1.0 }}
 [plot]
 map = ["payload_mass", "voltage_limit"]
 """
-KILL_BEFORE_FRACTION = 0.5   # the worker is killed before this fraction of the parts is written
 STARTUP_TIMEOUT_S = 60
 
 
@@ -153,35 +151,46 @@ def test_separate_scheduler_and_worker_processes_give_the_same_table(reference_t
                 p.wait()
 
 
+def kill_on_its_second_batch(marker: str):
+    """A Dask worker plugin: the first worker to start executing its second batch kills itself
+    (SIGKILL), once per marker file. Mid-campaign by construction (one batch done, this one not),
+    whatever the machine's speed: no count of parts that depends on timing. (A class made here is
+    pickled by value: the workers need not import this file.)"""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class Kill(WorkerPlugin):
+        name = "kill-on-its-second-batch"
+
+        def __init__(self):
+            self.started = 0
+
+        def transition(self, key, start, finish, **kwargs):
+            if finish != "executing":
+                return
+            self.started += 1
+            if self.started != 2:
+                return
+            try:
+                fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)      # one kill in all
+            except FileExistsError:
+                return
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+            os.kill(os.getpid(), signal.SIGKILL)
+    return Kill()
+
+
 def test_a_killed_worker_is_replaced_and_every_run_done_once(reference_table, setup, spec_file, tmp_path):
     from distributed import Client, LocalCluster
-    out = tmp_path / "killed"
-    total_parts = -(-DRAWS * MODES // 2)
+    marker = tmp_path / "killed_worker.pid"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        result, failure = {}, {}
-
-        def campaign():
-            try:
-                result["table"] = run_campaign(setup, read_spec(spec_file, setup), out,
-                                               scheduler=cluster.scheduler_address)
-            except BaseException as exc:   # reported by the main thread
-                failure["exc"] = exc
-
-        worker = threading.Thread(target=campaign)
-        worker.start()
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while len(list((out / PARTS).glob("part-*.parquet"))) < 2 and time.monotonic() < deadline and worker.is_alive():
-            time.sleep(0.01)
-        pids = client.run(os.getpid)
-        written = len(list((out / PARTS).glob("part-*.parquet")))
-        os.kill(next(iter(pids.values())), signal.SIGKILL)
-        print(f"killed worker pid {next(iter(pids.values()))} with {written} of {total_parts} parts written")
-        worker.join(timeout=300)
-    assert not failure, f"the campaign failed after the kill: {failure.get('exc')!r}"
-    assert 2 <= written < KILL_BEFORE_FRACTION * total_parts, \
-        f"the worker was killed with {written} of {total_parts} parts written: not mid-campaign"
-    assert_same_table(pq.read_table(result["table"]), reference_table, "after a killed worker")
+        client.register_plugin(kill_on_its_second_batch(str(marker)))
+        table = run_campaign(setup, read_spec(spec_file, setup), tmp_path / "killed",
+                             scheduler=cluster.scheduler_address)
+    assert marker.exists(), "no worker was killed: none started a second batch"
+    print(f"killed worker pid {marker.read_text()} as it started its second batch")
+    assert_same_table(pq.read_table(table), reference_table, "after a killed worker")
 
 
 def test_resume_skips_completed_runs(reference_table, setup, spec_file, tmp_path, capsys):

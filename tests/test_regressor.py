@@ -14,7 +14,7 @@ from tests.arms import default_dict, prismatic_dict
 
 LINEARITY_TOL = 1e-12     # |tau(p) - tau(0) - Y p| / max(1, |tau(p) - tau(0)|), per state
 STATES = 40
-rng = np.random.default_rng(21)
+SEED = 21            # each test draws from a generator of its own, seeded with this
 
 
 def variants():
@@ -29,7 +29,7 @@ def variants():
     yield "cartesian4", arm_from_dict(d, "cartesian4")
 
 
-def random_state(n):
+def random_state(rng, n):
     q, qd, qdd = rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-3, 3, n)
     base = [rng.uniform(-0.5, 0.5, 3) for _ in range(4)]
     return q, qd, qdd, base
@@ -37,12 +37,13 @@ def random_state(n):
 
 @pytest.mark.parametrize("label,arm", list(variants()), ids=lambda v: v if isinstance(v, str) else "")
 def test_delivered_torque_is_affine_in_p(label, arm):
+    rng = np.random.default_rng(SEED)
     entries = identifiable_entries(arm)
     reg, tau_m = regressor(arm, entries), delivered_torque_function(arm, entries)
     assert reg.size_out("Y") == (arm.n, len(entries))
     worst = 0.0
     for _ in range(STATES):
-        q, qd, qdd, base = random_state(arm.n)
+        q, qd, qdd, base = random_state(rng, arm.n)
         p = rng.uniform(0.0, 3.0, len(entries))
         y, tau0 = (np.array(v) for v in reg(q, qd, qdd, *base))
         delta = np.array(tau_m(q, qd, qdd, *base, p)).ravel() - np.array(tau_m(q, qd, qdd, *base, 0 * p)).ravel()
@@ -55,6 +56,7 @@ def test_delivered_torque_is_affine_in_p(label, arm):
 def test_delivered_torque_is_the_drive_models_load_plus_friction():
     """At the file's values, tau_m = i_p (k_m I - J x2') for the I and x2' that drive eq. (1) needs to
     carry the load rnea at speed x2 = i_p qd: built here from drives.rotor_torque, not from the regressor."""
+    rng = np.random.default_rng(SEED)
     arm = codegen.default_arm()
     entries = identifiable_entries(arm)
     nominal = [e.nominal for e in entries]
@@ -64,7 +66,7 @@ def test_delivered_torque_is_the_drive_models_load_plus_friction():
     x2s, cur = ca.SX.sym("x2", arm.n), ca.SX.sym("I", arm.n)
     friction = ca.Function("f", [x2s, cur], [k_m * cur - rotor_torque(arm, x2s, cur, coulomb(arm, x2s))])
     for _ in range(10):
-        q, qd, qdd, base = random_state(arm.n)
+        q, qd, qdd, base = random_state(rng, arm.n)
         x2 = i_p * qd
         expected = np.array(rnea(q, qd, qdd, *base)).ravel() + i_p * np.array(friction(x2, 0 * x2)).ravel()
         got = np.array(delivered_torque_function(arm, entries)(q, qd, qdd, *base, nominal)).ravel()

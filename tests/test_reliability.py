@@ -20,9 +20,12 @@ from tools import REPO, require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
-FUZZ_SECONDS = int(os.environ.get("UW_FUZZ_SECONDS", "30"))   # per target; CI: 2 x 30 s
-# executions per CI run of each harness reader (~100k/s each here); long run: fuzz/CMakeLists.txt
+# executions per CI run of each generated-code target (about 30 s each at ~100k/s here) and of each
+# harness reader (~100k/s each); long run: fuzz/CMakeLists.txt. A run budget and a seed, not a time:
+# the same inputs on every machine, so that a finding is reproduced by the command the failure prints
+GENERATED_RUNS = int(os.environ.get("UW_FUZZ_RUNS", "3000000"))
 READER_RUNS = int(os.environ.get("UW_FUZZ_READER_RUNS", "500000"))
+FUZZ_SEED = 1
 SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 SHORT_REF = REPO / "c_harness" / "tests" / "short_reference.csv"
 SHORT_SCENARIO = REPO / "c_harness" / "tests" / "short.scenario"
@@ -37,33 +40,44 @@ def fuzzers(tmp_path_factory):
     return build
 
 
-@pytest.mark.parametrize("target", ["rnea", "controller"])
-def test_fuzz_generated_code(fuzzers, target, tmp_path):
+def fuzz(fuzzers, target: str, runs: int, tmp_path, *options: str):
+    """libFuzzer on a copy of fuzz/corpus/TARGET for ``runs`` executions from FUZZ_SEED, the corpus
+    not reloaded from disk (a timer) and, where setarch can, address randomisation off (libFuzzer
+    traces the operands of comparisons, pointers too): the same inputs every time. A finding names
+    the command that repeats the run. Returns the corpus folder after the run."""
     corpus = tmp_path / "corpus"
     shutil.copytree(REPO / "fuzz" / "corpus" / target, corpus)
+    norandom = ["setarch", "-R"] if shutil.which("setarch") else []
+    command = [*norandom, str(fuzzers / f"fuzz_{target}"), f"-runs={runs}", f"-seed={FUZZ_SEED}", "-reload=0",
+               "-timeout=5", *options, f"-artifact_prefix={tmp_path}/", str(corpus)]
     start = time.monotonic()
-    proc = subprocess.run([str(fuzzers / f"fuzz_{target}"), f"-max_total_time={FUZZ_SECONDS}", "-timeout=5",
-                           f"-artifact_prefix={tmp_path}/", str(corpus)], capture_output=True, text=True)
-    runs = [l for l in proc.stderr.splitlines() if l.startswith("Done")]
-    print(f"fuzz_{target}: {runs[-1] if runs else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
-    assert proc.returncode == 0, f"fuzz_{target} found a problem:\n{proc.stderr[-3000:]}"
-    assert runs, proc.stderr[-2000:]
+    proc = subprocess.run(command, capture_output=True, text=True)
+    done = [l for l in proc.stderr.splitlines() if l.startswith("Done")]
+    print(f"fuzz_{target}: {done[-1] if done else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
+    repeat = f"cp -r fuzz/corpus/{target} {corpus} && {' '.join(command)}"
+    assert proc.returncode == 0, f"fuzz_{target} found a problem (repeat: {repeat}):\n{proc.stderr[-3000:]}"
+    assert done and done[-1].startswith(f"Done {runs} runs"), proc.stderr[-2000:]
+    return corpus
+
+
+def test_a_fuzz_run_is_repeated_input_for_input(fuzzers, tmp_path):
+    """Two runs of one budget and seed end on the same corpus (libFuzzer names each input by its
+    SHA-1): what a run found, the same command finds again."""
+    first, second = (sorted(p.name for p in fuzz(fuzzers, "rnea", 50000, tmp_path / k).iterdir()) for k in "ab")
+    differ = sorted(set(first) ^ set(second))
+    assert not differ, f"two runs of one seed differ in {len(differ)} of {len(first)} inputs, e.g. {differ[:3]}"
+
+
+@pytest.mark.parametrize("target", ["rnea", "controller"])
+def test_fuzz_generated_code(fuzzers, target, tmp_path):
+    fuzz(fuzzers, target, GENERATED_RUNS, tmp_path)
 
 
 @pytest.mark.parametrize("target", ["scenario", "reference"])
 def test_fuzz_harness_readers(fuzzers, target, tmp_path):
     """The harness's scenario and reference readers on mutated inputs (fuzz/fuzz_{scenario,reference}.c):
     no crash or sanitizer finding, every refusal names the file, what is accepted is within bounds."""
-    corpus = tmp_path / "corpus"
-    shutil.copytree(REPO / "fuzz" / "corpus" / target, corpus)
-    start = time.monotonic()
-    proc = subprocess.run([str(fuzzers / f"fuzz_{target}"), f"-runs={READER_RUNS}", "-timeout=5", "-seed=1",
-                           f"-dict={REPO / 'fuzz' / (target + '.dict')}", f"-artifact_prefix={tmp_path}/",
-                           str(corpus)], capture_output=True, text=True)
-    done = [l for l in proc.stderr.splitlines() if l.startswith("Done")]
-    print(f"fuzz_{target}: {done[-1] if done else proc.stderr[-500:]} in {time.monotonic() - start:.0f} s")
-    assert proc.returncode == 0, f"fuzz_{target} found a problem:\n{proc.stderr[-3000:]}"
-    assert done and done[-1].startswith(f"Done {READER_RUNS} runs"), proc.stderr[-2000:]
+    fuzz(fuzzers, target, READER_RUNS, tmp_path, f"-dict={REPO / 'fuzz' / (target + '.dict')}")
 
 
 def _harness(build, flags=""):

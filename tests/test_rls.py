@@ -33,7 +33,7 @@ FLOAT_STEPS = 100_000       # float32 updates in the health test
 FLOAT_CHECK_EVERY = 1000
 CLOSED_LOOP_TOL = 0.05      # relative error of the identified k_v before the friction step
 ZERO = np.zeros(3)
-rng = np.random.default_rng(2121)
+SEED = 2121            # each test draws from a generator of its own, seeded with this
 
 # entries the default arm's regressor separates on random states (its full column rank set)
 IDENTIFIABLE = ["drive", "link[1].fluid.cd_transverse", "link[2].fluid.cd_transverse", "link[1].fluid.added_mass",
@@ -52,11 +52,12 @@ def setup():
     return setup_from_dict(adapt_dict(), "puma3.toml")
 
 
-def random_state(n):
+def random_state(rng, n):
     return rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-3, 3, n)
 
 
 def test_rls_converges_to_the_true_theta_on_noise_free_data():
+    rng = np.random.default_rng(SEED)
     setup = setup_from_dict(adapt_dict(adapt_forgetting=SYNTHETIC_FORGETTING), "puma3.toml")
     arm = setup.arm
     entries = identifiable_entries(arm)
@@ -66,7 +67,7 @@ def test_rls_converges_to_the_true_theta_on_noise_free_data():
     theta, ud = np.array([e.nominal for e in entries]), np.array(initial_ud(m))
     rows = []
     for _ in range(SYNTHETIC_STEPS):
-        q, qd, qdd = random_state(arm.n)
+        q, qd, qdd = random_state(rng, arm.n)
         y, tau0 = (np.array(v) for v in reg(q, qd, qdd, ZERO, ZERO, ZERO, ZERO))
         rows.append(y)
         theta, ud, _ = (np.array(v).ravel() for v in f(q, qd, qdd, tau0.ravel() + y @ truth, theta, ud))
@@ -80,13 +81,14 @@ def test_rls_converges_to_the_true_theta_on_noise_free_data():
 def test_rls_bounded_estimate_is_the_projection_onto_nonnegative_coefficients(setup):
     """A torque that pulls every coefficient negative: the least-squares estimate goes below 0, the
     bounded one is max(theta, 0), never below."""
+    rng = np.random.default_rng(SEED)
     arm = setup.arm
     entries = identifiable_entries(arm)
     m = len(entries)
     f, reg = rls_step(arm, setup.controller), regressor(arm)
     theta, ud = np.array([e.nominal for e in entries]), np.array(initial_ud(m))
     for _ in range(50):
-        q, qd, qdd = random_state(arm.n)
+        q, qd, qdd = random_state(rng, arm.n)
         y, tau0 = (np.array(v) for v in reg(q, qd, qdd, ZERO, ZERO, ZERO, ZERO))
         tau = tau0.ravel() - y @ np.array([e.nominal for e in entries])
         theta, ud, used = (np.array(v).ravel() for v in f(q, qd, qdd, tau, theta, ud))
@@ -114,10 +116,11 @@ def built(setup, tmp_path_factory):
 
 
 def test_generated_rls_step_equals_casadi_bit_for_bit(setup, built):
+    rng = np.random.default_rng(SEED)
     f, dll = built["double"]
     m = f.numel_in(4)
     for k in range(50):
-        q, qd, qdd = random_state(setup.arm.n)
+        q, qd, qdd = random_state(rng, setup.arm.n)
         args = [q, qd, qdd, rng.uniform(-50, 50, 3), rng.uniform(0, 2, m),
                 np.concatenate([rng.uniform(1e-3, 2, m), rng.uniform(-1, 1, ud_size(m) - m)])]
         for j, (want, got) in enumerate(zip(casadi_outputs(f, args), call_flat(dll, f, args))):
