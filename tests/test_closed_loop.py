@@ -19,9 +19,12 @@ C_VS_PY_TOL = 1e-9        # rad, joint angles, every step of every run
 SUB_MM = 1.0              # mm, median error of the extended SACD + observers
 
 
-def git_status() -> set[str]:
+def git_status() -> set[str] | str:
+    """The lines of ``git status --porcelain``, or, when git fails (e.g. "dubious ownership" of a
+    checkout another user owns), its message: a failing git must not read as a clean tree."""
     proc = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain"], capture_output=True, text=True)
-    return set(proc.stdout.splitlines()) if proc.returncode == 0 else set()
+    return set(proc.stdout.splitlines()) if proc.returncode == 0 else \
+        f"git status failed (exit {proc.returncode}): {proc.stderr.strip()}"
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +45,8 @@ def test_main_job_leaves_git_status_clean(main_job_run):
     if shutil.which("git") is None or not (REPO / ".git").exists():
         pytest.skip("not a git checkout")
     _, before, after = main_job_run
+    for when, status in (("before", before), ("after", after)):
+        assert isinstance(status, set), f"{when} the main job: {status}; nothing was checked"
     assert after == before, f"the main job changed git status: {sorted(after - before)}"
 
 

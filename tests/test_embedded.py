@@ -1,6 +1,5 @@
 """Embedded target: single precision without promotion, the emulated Cortex-M4F run, the report."""
 import json
-import os
 import re
 import subprocess
 import sys
@@ -19,11 +18,13 @@ from codegen.simulation.closed_loop import RUNS, initial_plant_state
 from codegen.simulation.trajectory import reference
 from codegen.tools import SINGLE_C_FLAGS, STRICT_C_FLAGS
 
-from tools import REPO, require_tools
+from conftest import CLAIM_ARMS
+from tools import REPO, require_matiec, require_tools
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 
-FLOAT_LIBM = {"sinf", "cosf", "tanf", "tanhf", "sqrtf", "fabsf", "fmaxf", "fminf", "expf", "logf", "atan2f"}
+FLOAT_LIBM = {"sinf", "cosf", "tanf", "tanhf", "sqrtf", "fabsf", "fmaxf", "fminf", "expf", "logf", "atan2f",
+              "asinf"}   # asinf: the pitch of the hang mode's log (hang_log's rpy)
 VECTORS = 1000
 FLASH_GOAL_BYTES = 8192        # float controller_step on the M4F (CasADi's C: 10068 B)
 INSTRUCTIONS_GOAL = 1938       # per emulated float controller_step (CasADi's C: 1938)
@@ -38,11 +39,11 @@ FLOAT_LOOP_MEDIAN_REL = 0.02   # relative change of the median error, plus
 FLOAT_LOOP_MEDIAN_ABS_MM = 0.02
 
 
-def _m4f_objects(folder, tmp_path):
+def _m4f_objects(folder, tmp_path, single: bool):
     objs = []
-    for src in sorted((REPO / "generated" / folder).glob("*.c")):
+    for src in sorted(folder.glob("*.c")):
         obj = tmp_path / (src.stem + ".o")
-        flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if folder.endswith("_float") else ())
+        flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if single else ())
         proc = subprocess.run(["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-c", str(src), "-o", str(obj)],
                               capture_output=True, text=True)
         assert proc.returncode == 0 and not proc.stderr, proc.stderr
@@ -55,21 +56,24 @@ def _undefined(objs):
     return set(re.findall(r"U (\S+)", out))
 
 
-def test_float_object_code_has_no_double(tmp_path):
+@pytest.mark.parametrize("arm", CLAIM_ARMS)
+def test_float_object_code_has_no_double(generated_arms, arm, tmp_path):
+    """On every kind of arm (conftest.CLAIM_ARMS): runtime parameters, a vehicle, a URDF chain."""
     require_tools("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump")
-    objs = _m4f_objects("puma3_float", tmp_path)
-    undefined = _undefined(objs) - {s for s in _undefined(objs) if s.startswith("puma3_")}
+    setup, folder = generated_arms(arm, "float")
+    objs = _m4f_objects(folder, tmp_path, single=True)
+    undefined = _undefined(objs) - {s for s in _undefined(objs) if s.startswith(f"{setup.arm.name}_")}
     doubles = sorted(s for s in undefined if s.startswith("__aeabi_d") or s in ("__aeabi_f2d", "__aeabi_d2f"))
-    assert not doubles, f"double-precision helpers in the float object code: {doubles}"
-    assert undefined <= FLOAT_LIBM, f"symbols beyond single-precision libm: {sorted(undefined - FLOAT_LIBM)}"
+    assert not doubles, f"{arm}: double-precision helpers in the float object code: {doubles}"
+    assert undefined <= FLOAT_LIBM, f"{arm}: symbols beyond single-precision libm: {sorted(undefined - FLOAT_LIBM)}"
     asm = subprocess.run(["arm-none-eabi-objdump", "-d", *map(str, objs)], capture_output=True, text=True).stdout
-    assert ".f64" not in asm, "double-precision FPU instructions in the float object code"
+    assert ".f64" not in asm, f"{arm}: double-precision FPU instructions in the float object code"
 
 
 def test_double_object_code_does_use_soft_double(tmp_path):
     """Control for the test above: the check does find promotion where there is some."""
     require_tools("arm-none-eabi-gcc", "arm-none-eabi-nm")
-    undefined = _undefined(_m4f_objects("puma3", tmp_path))
+    undefined = _undefined(_m4f_objects(REPO / "generated" / "puma3", tmp_path, single=False))
     assert "__aeabi_dmul" in undefined and "sin" in undefined
 
 
@@ -168,11 +172,13 @@ def test_report_static_analysis(tmp_path):
 
 
 def test_report_plc(tmp_path):
+    """Without matiec a skip that says so (in CI a failure), not a pass: the section is then empty."""
+    require_matiec()
     lines, rep = _report(tmp_path, "plc")
     assert len(lines) == 1 and "PLC" in lines[0], f"stages printed: {lines}"
-    if os.environ.get("CI"):
-        blocks = rep["plc"]["blocks"]
-        assert "puma3_controller_step" in blocks and all(b["st_ns"] > 0 and b["c_ns"] > 0 for b in blocks.values())
+    assert "skipped" not in rep["plc"], f"matiec is installed, yet the PLC section was skipped: {rep['plc']}"
+    blocks = rep["plc"]["blocks"]
+    assert "puma3_controller_step" in blocks and all(b["st_ns"] > 0 and b["c_ns"] > 0 for b in blocks.values())
 
 
 def test_report_refuses_an_unknown_stage(tmp_path):

@@ -17,6 +17,7 @@ from codegen.export.ir import UnsupportedOperation, kernel
 from codegen.export.render import MANIFEST, manifest_text, render, write
 
 from cbuild import call_flat, casadi_outputs, compile_shared, random_inputs
+from conftest import CLAIM_CASES
 from tools import REPO
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
@@ -167,22 +168,27 @@ def test_cmake_builds_generated_library(tmp_path):
     assert (build / "libpuma3.a").exists()
 
 
-@pytest.mark.parametrize("folder", ["puma3", "puma3_float"])
-def test_generated_code_uses_only_math_h(folder):
-    for path in (REPO / "generated" / folder).glob("*.[ch]"):
+@pytest.mark.parametrize("arm,precision", CLAIM_CASES)
+def test_generated_code_uses_only_math_h(generated_arms, arm, precision):
+    """Every generated file of every kind of arm (conftest.CLAIM_ARMS): no include beyond <math.h>,
+    <stddef.h> and its own header, no malloc."""
+    setup, folder = generated_arms(arm, precision)
+    files = sorted(folder.glob("*.[ch]"))
+    assert len(files) >= 3, f"{arm}: only {[p.name for p in files]} generated"
+    for path in files:
         includes = [l.strip() for l in path.read_text().splitlines() if l.strip().startswith("#include")]
-        assert set(includes) <= {"#include <math.h>", "#include <stddef.h>", '#include "puma3.h"'}, \
-            f"{path.name}: {includes}"
-        assert "malloc" not in path.read_text(), f"{path.name} mentions malloc"
+        assert set(includes) <= {"#include <math.h>", "#include <stddef.h>", f'#include "{setup.arm.name}.h"'}, \
+            f"{arm} {precision}, {path.name}: {includes}"
+        assert "malloc" not in path.read_text(), f"{arm} {precision}, {path.name} mentions malloc"
 
 
-@pytest.mark.parametrize("folder", ["puma3", "puma3_float"])
-def test_no_static_mutable_state(folder):
-    """Reentrancy: no file-scope or function-scope static object that is not const."""
-    for path in (REPO / "generated" / folder).glob("*.c"):
+@pytest.mark.parametrize("arm,precision", CLAIM_CASES)
+def test_no_static_mutable_state(generated_arms, arm, precision):
+    """Reentrancy: no file-scope or function-scope static object that is not const, on every kind of arm."""
+    for path in generated_arms(arm, precision)[1].glob("*.c"):
         for line in path.read_text().splitlines():
             if line.strip().startswith("static ") and "(" not in line.split("=")[0]:
-                assert line.strip().startswith("static const "), f"{path.name}: mutable static: {line}"
+                assert line.strip().startswith("static const "), f"{arm} {precision}, {path.name}: mutable static: {line}"
 
 
 def test_generation_removes_the_files_it_owned_and_nothing_else(tmp_path):

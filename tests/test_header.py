@@ -10,10 +10,8 @@ import codegen
 from codegen.export.catalog import all_exports
 from codegen.tools import SINGLE_C_FLAGS, STRICT_C_FLAGS
 
+from conftest import CLAIM_CASES
 from tools import REPO, require_tools
-
-FOLDERS = {"double": "puma3", "float": "puma3_float"}
-
 
 def _caller_source(exports, prefix: str) -> str:
     """A C program that declares every array from the header's macros, calls every flat function
@@ -66,12 +64,12 @@ def _caller_source(exports, prefix: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_every_function_callable_from_header_macros_and_alias_safe(precision, tmp_path):
+@pytest.mark.parametrize("arm,precision", CLAIM_CASES)
+def test_every_function_callable_from_header_macros_and_alias_safe(generated_arms, arm, precision, tmp_path):
+    """On every kind of arm (conftest.CLAIM_ARMS): runtime parameters, a vehicle, a URDF chain."""
     require_tools("gcc")
-    setup = codegen.default_setup()
+    setup, folder = generated_arms(arm, precision)
     exports = all_exports(setup)
-    folder = REPO / "generated" / FOLDERS[precision]
     src = tmp_path / "caller.c"
     src.write_text(_caller_source(exports, setup.arm.name.upper()))
     flags = [*STRICT_C_FLAGS, *(SINGLE_C_FLAGS if precision == "float" else ())]

@@ -66,8 +66,11 @@ def test_installed_package_generates_from_any_folder(installed, tmp_path):
     out = tmp_path / "X"
     _run([python, "-m", "codegen", "generate", "--out", out], cwd=tmp_path)
     assert sorted(p.name for p in out.iterdir()) == [".uwcodegen-manifest", "CMakeLists.txt", "puma3.c", "puma3.h", "puma3_sim.c"]
-    committed = REPO / "generated" / "puma3" / "puma3.h"
-    assert (out / "puma3.h").read_text() == committed.read_text(), "the wheel generates what the checkout does"
+    committed = REPO / "generated" / "puma3"
+    assert sorted(p.name for p in committed.iterdir()) == sorted(p.name for p in out.iterdir())
+    for name in sorted(p.name for p in out.iterdir()):          # every file, not the header alone
+        assert (out / name).read_bytes() == (committed / name).read_bytes(), \
+            f"{name}: the wheel generates other bytes than the checkout's generated/puma3/{name}"
 
 
 def test_console_script_version_and_help(installed, tmp_path):

@@ -57,7 +57,9 @@ def test_a_small_study_writes_its_outputs_starts_from_the_baseline_and_resumes(t
                                                                         "k_i", "k_d"}
     best = min(t["objective_mm"] for t in trials)
     assert summary["tuned_objective_mm"]["training"] == pytest.approx(best), "tuned = the best trial, re-evaluated"
-    assert summary["tuned_objective_mm"]["training"] <= summary["baseline_objective_mm"]["training"]
+    # (tuned <= baseline would hold by construction: trial 0 is the baseline and the tuned is the best trial)
+    assert summary["baseline_objective_mm"]["training"] == pytest.approx(trials[0]["objective_mm"]), \
+        "the baseline is trial 0, the arm file's settings, re-evaluated"
     assert (out / "objective.png").stat().st_size > 0
     assert main(base + ["--trials", "3"]) == 0
     again = pq.read_table(out / "trials.parquet").to_pylist()
