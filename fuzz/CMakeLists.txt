@@ -1,6 +1,8 @@
 # libFuzzer targets for the generated model and the C harness's readers (clang only):
 #   cmake -S fuzz -B build-fuzz -DCMAKE_C_COMPILER=clang -DMODEL_DIR=generated/puma3 -DMODEL_NAME=puma3
 #   cmake --build build-fuzz && build-fuzz/fuzz_controller -max_total_time=60 fuzz/corpus/controller
+# (the tests run a repeatable budget instead: -runs=N -seed=1 -reload=0 under setarch -R,
+#  tests/test_reliability.py)
 # Long run of a reader (10^8 executions; corpus copied to a scratch folder, which grows):
 #   cp -r fuzz/corpus/scenario /tmp/sc && build-fuzz/fuzz_scenario -runs=100000000 -dict=fuzz/scenario.dict /tmp/sc
 #   cp -r fuzz/corpus/reference /tmp/rf && build-fuzz/fuzz_reference -runs=100000000 -dict=fuzz/reference.dict /tmp/rf
