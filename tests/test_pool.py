@@ -36,7 +36,7 @@ TRIAL = "traj024-0"                  # its joint-states file is in the repositor
 REPLAY_MARGIN = 1.2                  # the shipped rig's RMS on TRIAL may be at most 20 % above the benchmark's
 STEP_TOL_DEG = 0.01                  # halving the replay's step moves roll and pitch by less than this
 FROZEN_TOL_DEG = 0.25                # the fit's fast model against the full one on traj004-0 (0.21 seen)
-RECOVER_REL = 0.05                   # the fitted restoring stiffness (cb_z) against the one that made the trials
+RECOVER_REL = 0.05                   # the fitted first moment B cb_z - W cg_z against the one that made the trials (0.04 % seen)
 CLOSED_FORM_TOL = 1e-12
 
 
