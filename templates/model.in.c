@@ -12,6 +12,32 @@
 /* what a null arg entry of the CasADi calling convention reads */
 static const {{ name }}_real {{ zeros_name }}[{{ zeros|length }}] = { {{ zeros|join(", ") }} };
 {% endif %}
+{% for h in helpers %}
+
+/* {{ h.name }}: a function the ones below call (once per Runge-Kutta stage) */
+static int {{ h.name }}(
+{% for p in h.inputs %}
+    const {{ name }}_real {{ p.name }}[{{ p.numel }}],
+{% endfor %}
+{% for p in h.outputs %}
+    {{ name }}_real {{ p.name }}[{{ p.numel }}]{{ "," if not loop.last else ")" }}
+{% endfor %}
+{
+{% for v in h.c.locals %}
+  {{ name }}_real {{ v }};
+{% endfor %}
+{% for v in h.c.unused %}
+  (void){{ v }};
+{% endfor %}
+{% for s in h.c.body %}
+  {{ s }}
+{% endfor %}
+{% for s in h.c.stores %}
+  {{ s }}
+{% endfor %}
+  return 0;
+}
+{% endfor %}
 {% for f in functions %}
 
 /* {{ f.name }}: {{ f.summary }} */

@@ -108,6 +108,9 @@ typedef long long int {{ name }}_int;
  *   res[{{ loop.index0 }}] {{ "%-7s"|format(p.name) }} [{{ p.shape }}] {{ p.unit }}: {{ p.doc }}
 {% endfor %}
  * cost: {{ f.n_instructions }} CasADi instructions; {{ f.n_locals }} {{ real }} locals; per call {{ f.lanes }} lane(s)
+{% if f.calls %}
+ *   (the instructions of the functions it calls counted per call: {{ f.calls }})
+{% endif %}
  */
 #define {{ f.macro }}_LANES {{ f.lanes }}
 #define {{ f.macro }}_SZ_ARG {{ f.sz_arg }}

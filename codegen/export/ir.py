@@ -5,6 +5,10 @@ work vector whose slots CasADi reuses: each instruction reads slots and writes o
 keeps exactly that — the same operations in the same order, so that every emitter reproduces
 CasADi's values bit for bit — plus the dense shape of every port. Structurally zero output
 entries (a sparse mass matrix, say) become explicit zeros: every port is dense.
+An SX function may call another SX function that was made with ``never_inline`` (CasADi's call
+node: the plant's ODE, evaluated once per Runge-Kutta stage): the op ``call`` reads the callee's
+input elements from locals and writes its output elements to locals (-1: not used), and the
+kernel lists its callees (``Kernel.callees``), each once, callees of callees first.
 """
 from __future__ import annotations
 
@@ -50,6 +54,8 @@ class Op:
     port: int = -1               # input or output port
     index: int = -1              # dense (column-major) element of that port
     value: float = 0.0           # the constant of "const"
+    callee: str = ""             # "call": the name of the function called (a kernel of ``callees``)
+    outs: tuple[int, ...] = ()   # "call": the locals its output elements go to (-1: not used)
 
 
 @dataclass(frozen=True)
@@ -66,9 +72,16 @@ class Kernel:
     outputs: tuple[PortShape, ...]
     ops: tuple[Op, ...]
     zeros: tuple[tuple[int, int], ...]   # (output port, element) never computed: structurally 0
+    callees: tuple["Kernel", ...] = ()   # the functions "call" ops call, callees of callees first
+
+    def work(self) -> int:
+        """Operations per call, those of the functions called included (the cost the header shows)."""
+        inner = {c.name: c.work() for c in self.callees}
+        return sum(inner[op.callee] if op.code == "call" else 1 for op in self.ops)
 
     def codes(self) -> set[str]:
-        return {op.code for op in self.ops}
+        """The operations it and the functions it calls use."""
+        return {op.code for op in self.ops}.union(*(c.codes() for c in self.callees))
 
     def last_input(self) -> int:
         """Position of the last input read (-1 if none): outputs written later may alias inputs."""
@@ -79,14 +92,29 @@ def _dense_index(sp: ca.Sparsity, nz: int) -> int:
     return sp.row()[nz] + sp.size1() * sp.get_col()[nz]
 
 
+def _called(f: ca.Function, k: int, sx: list) -> ca.Function:
+    """The function instruction ``k`` (a call) calls; its ports must be dense (the emitters pass arrays)."""
+    g = ca.SX(sx[k]).which_function()
+    ports = [g.sparsity_in(i) for i in range(g.n_in())] + [g.sparsity_out(i) for i in range(g.n_out())]
+    if not all(sp.is_dense() for sp in ports):
+        raise UnsupportedOperation(f"{f.name()}: instruction {k} calls {g.name()}, whose ports are not dense")
+    return g
+
+
 def kernel(f: ca.Function) -> Kernel:
     """Read an SX function into the intermediate form; an unknown operation is an error naming it."""
     if not f.is_a("SXFunction"):
         raise TypeError(f"{f.name()}: the emitters read SX functions, not {f.class_name()}")
-    ops, written = [], set()
+    ops, written, callees, sx = [], set(), {}, None
     for k in range(f.n_instructions()):
         code, args, outs = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
-        if code == ca.OP_INPUT:
+        if code == ca.OP_CALL:
+            sx = f.instructions_sx() if sx is None else sx
+            g = _called(f, k, sx)
+            if g.name() not in callees:
+                callees[g.name()] = kernel(g)
+            ops.append(Op("call", args=tuple(args), callee=g.name(), outs=tuple(outs)))
+        elif code == ca.OP_INPUT:
             port, nz = args
             ops.append(Op("input", out=outs[0], port=port, index=_dense_index(f.sparsity_in(port), nz)))
         elif code == ca.OP_OUTPUT:
@@ -104,5 +132,10 @@ def kernel(f: ca.Function) -> Kernel:
                                        "is not supported by the emitters")
     outputs = tuple(PortShape(f.name_out(i), f.numel_out(i)) for i in range(f.n_out()))
     zeros = tuple((p, e) for p, shape in enumerate(outputs) for e in range(shape.numel) if (p, e) not in written)
-    return Kernel(f.name(), f.sz_w(), tuple(PortShape(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())),
-                  outputs, tuple(ops), zeros)
+    # the slots used (CasADi's sz_w also counts the work of the functions called)
+    n_locals = 1 + max((s for op in ops for s in (op.out, *op.outs, *op.args)),
+                       default=-1) if callees else f.sz_w()
+    nested = {c.name: c for k in callees.values() for c in k.callees}
+    order = tuple({**nested, **callees}.values())
+    return Kernel(f.name(), n_locals, tuple(PortShape(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())),
+                  outputs, tuple(ops), zeros, order)

@@ -91,13 +91,20 @@ def lanes(e: Export) -> int:
 
 def _function_view(e: Export, precision: str) -> dict:
     f, one = e.function, e.lane_function or e.function
-    emitted = c_function(kernel(one), precision, lanes(e))
+    k = kernel(one)
+    emitted = c_function(k, precision, lanes(e))
     return dict(name=f.name(), macro=f.name().upper(), summary=e.summary, lanes=lanes(e),
                 simulation_only=e.simulation_only,
                 inputs=[_port_view(f, i, p, False) for i, p in enumerate(e.inputs)],
                 outputs=[_port_view(f, i, p, True) for i, p in enumerate(e.outputs)],
-                n_instructions=one.n_instructions(), n_locals=one.sz_w() * lanes(e),
+                n_instructions=k.work(), n_locals=(k.n_locals + sum(c.n_locals for c in k.callees)) * lanes(e),
+                calls=", ".join(f"{c.name} ({sum(op.callee == c.name for op in k.ops)} calls)" for c in k.callees),
                 sz_arg=f.n_in(), sz_res=f.n_out(), c=emitted)
+
+
+def file_helpers(functions: list[dict]) -> list[dict]:
+    """The static functions a file's functions call, each once (by C name), in the order first called."""
+    return list({h["name"]: h for f in functions for h in f["c"]["helpers"]}.values())
 
 
 def _joints_view(arm: Arm) -> list[dict]:
@@ -188,12 +195,12 @@ def _state_view(arm, c) -> list[dict]:
         offset += size
     return view
 
-def render(setup: Setup, exports: list[Export], precision: str = "double") -> dict[str, str]:
-    """File name -> contents of the C target, nothing written."""
+def c_context(setup: Setup, exports: list[Export], precision: str = "double") -> dict:
+    """What the C templates render: the header's facts and every function emitted (``render`` and
+    ``render_units`` take it, so that emitting is done once for both)."""
     for e in exports:
         check_ports(e)
     arm, period = setup.arm, setup.controller.control_period
-    env = environment()
     real = "double" if precision == "double" else "float"
     period_ns = period * 1e9
     context = dict(_header_context(setup), guard=f"{arm.name.upper()}_H", prefix=arm.name.upper(), real=real,
@@ -215,24 +222,46 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
                    params=_params_view(setup_entries(arm, setup.controller), real),
                    plant_params=_params_view(plant_entries(setup), real),
                    functions=[_function_view(e, real) for e in exports])
+    context["extra_libraries"] = [dict(name=f"{arm.name}_sim", source=f"{arm.name}_sim.c",
+                                       doc="the simulation plant (harness, campaigns; not for firmware): built "
+                                           "when a target links it")] if any(e.simulation_only for e in exports) else []
+    return context
+
+
+def render(setup: Setup, exports: list[Export], precision: str = "double", context: dict | None = None) -> dict[str, str]:
+    """File name -> contents of the C target, nothing written (``context``: ``c_context``'s, if made)."""
+    context = c_context(setup, exports, precision) if context is None else context
+    arm, env = setup.arm, environment()
     # the simulation plant in its own file and library target (built when linked): what firmware
     # compiles, NAME.c, holds the controller and the dynamics only
     firmware = [f for f in context["functions"] if not f["simulation_only"]]
     sim = [f for f in context["functions"] if f["simulation_only"]]
-    context["extra_libraries"] = [dict(name=f"{arm.name}_sim", source=f"{arm.name}_sim.c",
-                                       doc="the simulation plant (harness, campaigns; not for firmware): built "
-                                           "when a target links it")] if sim else []
     files = {
         f"{arm.name}.h": env.get_template("model.in.h").render(context),
         f"{arm.name}.c": env.get_template("model.in.c").render(
-            {**context, "functions": firmware, "file": f"{arm.name}.c", "zeros_name": f"{arm.name}_zeros",
+            {**context, "functions": firmware, "helpers": file_helpers(firmware), "file": f"{arm.name}.c",
+             "zeros_name": f"{arm.name}_zeros",
              "contents": f"the {arm.name} dynamics and controller (what firmware links)"}),
         "CMakeLists.txt": env.get_template("CMakeLists.in.txt").render(context),
     }
     if sim:
         files[f"{arm.name}_sim.c"] = env.get_template("model.in.c").render(
-            {**context, "functions": sim, "file": f"{arm.name}_sim.c", "zeros_name": f"{arm.name}_sim_zeros",
+            {**context, "functions": sim, "helpers": file_helpers(sim), "file": f"{arm.name}_sim.c",
+             "zeros_name": f"{arm.name}_sim_zeros",
              "contents": f"the simulation plant of {arm.name} (not for firmware; library {arm.name}_sim)"})
+    return files
+
+
+def render_units(setup: Setup, context: dict) -> dict[str, str]:
+    """The build's translation units (``c_context``'s functions): FN.c per function FN, each with the
+    static functions it calls, beside NAME.h; the same statements as NAME.c and NAME_sim.c, one file
+    each so that a build compiles only what it links, side by side."""
+    name, env = setup.arm.name, environment()
+    files = {f"{name}.h": env.get_template("model.in.h").render(context)}
+    for f in context["functions"]:
+        files[f"{f['name']}.c"] = env.get_template("model.in.c").render(
+            {**context, "functions": [f], "helpers": file_helpers([f]), "file": f"{f['name']}.c",
+             "zeros_name": f"{f['name']}_zeros", "contents": f"{f['name']} alone (a translation unit of the build)"})
     return files
 
 

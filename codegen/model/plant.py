@@ -86,7 +86,9 @@ def plant_step(arm: Arm, sc: Scenario, with_payload: bool = True, integrator: st
     ``plant_integrator``): (x, u, friction_scale, dt[, payload][, p]) -> x+, ``p`` the plant's runtime
     ``entries``. ``with_payload=False``:
     ``NAME_plant_step_unloaded``, without the payload input and its terms (the gripper Jacobian).
-    A ``*_frozen`` integrator evaluates the arm's mass matrix once per step, at its start."""
+    A ``*_frozen`` integrator evaluates the arm's mass matrix once per step, at its start.
+    The ODE is a function of its own, called once per stage (``never_inline``: a CasADi call node,
+    emitted as one static C function that each stage calls, not one copy of the dynamics per stage)."""
     n = arm.n
     method = integrator or sc.plant_integrator
     frozen = method.endswith("_frozen")
@@ -99,12 +101,18 @@ def plant_step(arm: Arm, sc: Scenario, with_payload: bool = True, integrator: st
     mass = None
     if frozen:
         mass, _ = mass_and_bias(plant, x[:n], x[n:2 * n])
-    ode = ca.Function("ode", [xs, x, u, scale, payload, p], [plant_ode(plant, sc, xs, u, scale, load, mass)])
-    x_next = _runge_kutta(lambda z: ode(z, x, u, scale, payload, p), x, dt, tableau)
+    suffix = "" if with_payload else "_unloaded"
+    rhs = plant_ode(plant, sc, xs, u, scale, load, mass)
+    # the ODE's own inputs: what it depends on (no empty port: the emitters pass arrays)
+    ports = [(v, name) for v, name in ((xs, "xs"), (x, "x"), (u, "u"), (scale, "friction_scale"),
+                                       (payload, "payload"), (p, "p")) if v.numel() > 0 and ca.depends_on(rhs, v)]
+    ode = ca.Function(f"{arm.name}_plant_ode{suffix}", [v for v, _ in ports], [rhs], [n for _, n in ports], ["xdot"],
+                      {"cse": True, "never_inline": True})
+    given = {"x": x, "u": u, "friction_scale": scale, "payload": payload, "p": p}
+    x_next = _runge_kutta(lambda z: ode(*(z if name == "xs" else given[name] for _, name in ports)), x, dt, tableau)
     inputs, names = [x, u, scale, dt], ["x", "u", "friction_scale", "dt"]
     if with_payload:
         inputs, names = inputs + [payload], names + ["payload"]
-    suffix = "" if with_payload else "_unloaded"
     return function(f"{arm.name}_plant_step{suffix}", inputs, [x_next], names, ["x_next"], p)
 
 

@@ -1,8 +1,11 @@
 """The C harness in the loop, set up once for every command that needs it.
 
 ``prepare_loop`` computes the reference (first: an unreachable path writes nothing), generates
-the model's C, builds ``c_harness/`` against it with CMake, writes the reference table, and reads
-it back, so that the Python reference and the C harness start from the same doubles.
+the model's C into the folder, asks the build (``codegen.build``: only the functions the programs
+link, side by side, objects cached by content) for the harness programs, writes the reference
+table, and reads it back, so that the Python reference and the C harness start from the same
+doubles. ``build_harness`` is the CMake build of c_harness/ against a generated folder, for what the
+build module does not make (other flags, a PLC controller in the loop).
 """
 from __future__ import annotations
 
@@ -14,7 +17,8 @@ import numpy as np
 from ..description.settings import Setup
 from ..export.catalog import all_exports
 from ..export.finite import check_finite
-from ..export.render import render, write
+from ..export.render import c_context, render, render_units, write
+from .. import build
 from ..paths import C_HARNESS
 from ..progress import QUIET, Progress
 from ..tools import require, run, run_checked
@@ -72,8 +76,10 @@ class Loop:
 
 
 def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double",
-                 trajectory=None) -> Loop:
-    """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path."""
+                 trajectory=None, programs: tuple[str, ...] = ()) -> Loop:
+    """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path.
+    ``programs``: what to build (``build.PROGRAMS``; default uwharness and libuwh.so, and uwhang for an
+    arm with a vehicle); ``Loop.exe`` is uwharness (or the first one built), the others beside it."""
     progress("reference trajectory" + (f" from {trajectory}" if trajectory else " (the paper's path, by IK)"))
     ref = reference(setup, trajectory)
     exports = all_exports(setup)
@@ -83,9 +89,13 @@ def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precisi
     name = setup.arm.name
     model = folder / "generated" / (name if precision == "double" else f"{name}_{precision}")
     progress(f"generating C for {name} into {model}")
-    write(render(setup, exports, precision), model)
-    progress("building the C harness (CMake)")
-    exe = build_harness(model, name, (folder / f"build_{precision}").resolve())
+    context = c_context(setup, exports, precision)
+    write(render(setup, exports, precision, context), model)
+    programs = programs or (("uwharness", "libuwh.so") + (("uwhang",) if setup.vehicle is not None else ()))
+    progress(f"building the C harness ({', '.join(programs)})")
+    built, report = build.build(name, render_units(setup, context), folder / f"build_{precision}", programs)
+    progress(f"  {report.line()}")
+    exe = built.get("uwharness", next(iter(built.values())))
     ref_csv = folder / "reference.csv"
     write_reference(ref_csv, setup.arm, ref)
     ref = read_reference(ref_csv)

@@ -534,7 +534,8 @@ int puma3_pid_eval(
  *   arg[4] payload [1] kg: point mass held at the gripper point (0: none)
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 3784 CasADi instructions; 205 float locals; per call 1 lane(s)
+ * cost: 4025 CasADi instructions; 183 float locals; per call 1 lane(s)
+ *   (the instructions of the functions it calls counted per call: puma3_plant_ode (3 calls))
  */
 #define PUMA3_PLANT_STEP_LANES 1
 #define PUMA3_PLANT_STEP_SZ_ARG 5
@@ -562,7 +563,8 @@ int puma3_plant_step_eval(
  *   arg[3] dt      [1] s: step
  * outputs:
  *   res[0] x_next  [9] -: plant state after dt
- * cost: 2845 CasADi instructions; 186 float locals; per call 1 lane(s)
+ * cost: 3088 CasADi instructions; 162 float locals; per call 1 lane(s)
+ *   (the instructions of the functions it calls counted per call: puma3_plant_ode_unloaded (3 calls))
  */
 #define PUMA3_PLANT_STEP_UNLOADED_LANES 1
 #define PUMA3_PLANT_STEP_UNLOADED_SZ_ARG 4
@@ -588,7 +590,8 @@ int puma3_plant_step_unloaded_eval(
  *   arg[3] dt      [4] s: per lane: step
  * outputs:
  *   res[0] x_next  [4x9 (column-major)] -: plant states after dt, one row per lane
- * cost: 2845 CasADi instructions; 744 float locals; per call 4 lane(s)
+ * cost: 3088 CasADi instructions; 648 float locals; per call 4 lane(s)
+ *   (the instructions of the functions it calls counted per call: puma3_plant_ode_unloaded (3 calls))
  */
 #define PUMA3_PLANT_STEP_BATCH_LANES 4
 #define PUMA3_PLANT_STEP_BATCH_SZ_ARG 4
