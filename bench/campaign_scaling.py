@@ -1,12 +1,16 @@
-"""Campaign throughput on this machine: runs/s with 1 and 2 Dask workers, scaling efficiency, and
-the per-run overhead against the bare harness (libuwh called in a loop in one process, and the
-uwharness executable started once per run).
+"""Campaign throughput on this machine: runs/s with 1 and 2 Dask workers (and per core), scaling
+efficiency, and the per-run overhead against the bare harness (libuwh called in a loop in one
+process, and the uwharness executable started once per run).
 
-    PYTHONPATH=. python bench/campaign_scaling.py [--draws 100] [--exe-runs 40] [--out results/campaign_bench]
+    PYTHONPATH=TREE python bench/campaign_scaling.py [--arm default|pr2|ur10] [--draws 100] [--exe-runs 40]
+        [--out results/campaign_bench]
 
-Writes OUT/scaling.json (and prints it). The runs are the example spec's
-(examples/campaigns/puma3_robustness.toml, the whole 2.6 s path), so every configuration runs the
-same closed loops. The machine may be shared: the 1-minute load average is recorded with each figure.
+TREE: the checkout whose codegen is measured (``.``, or an older commit's export for a before/after).
+Writes OUT/scaling.json (and prints it). The runs of the built-in arm are the example spec's
+(examples/campaigns/puma3_robustness.toml, the whole 2.6 s path); those of a URDF arm (bench/arms.py)
+the built-in tune spec's draws along its example trajectory in the four modes. Every configuration
+runs the same closed loops. The machine may be shared: the 1-minute load average is recorded with
+each figure.
 """
 from __future__ import annotations
 
@@ -23,26 +27,39 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path.insert(1, str(ROOT / "bench"))
 
+from arms import ARMS, setup_of  # noqa: E402
 import codegen  # noqa: E402
 from codegen.campaign import library  # noqa: E402
-from codegen.campaign.engine import cut_reference, plan, run_campaign  # noqa: E402
-from codegen.campaign.spec import mode_run, read_spec, scenario_values  # noqa: E402
+from codegen.campaign.engine import Context, cut_reference, initial_state, plan, run_campaign  # noqa: E402
+from codegen.campaign.spec import mode_run, read_spec, runtime_values, scenario_values, spec_setup  # noqa: E402
+from codegen.campaign.tune import DEFAULT_SPEC  # noqa: E402
 from codegen.simulation.harness import prepare_loop  # noqa: E402
 from codegen.simulation.harness_io import write_scenario  # noqa: E402
 
 SPEC = ROOT / "examples" / "campaigns" / "puma3_robustness.toml"
 
 
+def tune_spec(out: Path, trajectory) -> Path:
+    """The built-in tune spec along ``trajectory``, in the four modes."""
+    path = out / "spec.toml"
+    modes = 'modes = ["pid", "sacd", "sacd_observer", "extended_observer"]'
+    path.write_text(DEFAULT_SPEC.replace('modes = ["extended_observer"]', modes)
+                    + f"\n[scenario]\ntrajectory = {json.dumps(str(Path(trajectory).resolve()))}\n")
+    return path
+
+
 def bare_library(loop, spec, rows, setup) -> dict:
     """libuwh.run in a loop in this process: the floor a campaign run cannot beat."""
     lib = library.load(str(loop.exe.parent / library.LIBRARY_NAME))
     ref = cut_reference(loop.ref.matrix(), spec.duration)
+    ctx = Context("", "", setup, tuple(float(v) for v in loop.x0))
     start = time.perf_counter()
     for row in rows:
         run_setup, faults = scenario_values(setup, row)
-        lib.run(ref, run_setup, mode_run(row["mode"]), loop.x0, faults)
+        p, plant_p = runtime_values(setup, row)
+        lib.run(ref, run_setup, mode_run(row["mode"]), initial_state(ctx, plant_p), faults, p, plant_p)
     seconds = time.perf_counter() - start
     return {"runs": len(rows), "s": seconds, "per_run_ms": 1e3 * seconds / len(rows), "runs_per_s": len(rows) / seconds,
             "load_average_1min": os.getloadavg()[0]}
@@ -67,25 +84,31 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--draws", type=int, default=100, help="parameter draws (x 4 modes = runs per configuration)")
     ap.add_argument("--exe-runs", type=int, default=40, help="runs of the executable, one process each")
+    ap.add_argument("--arm", choices=ARMS, default="default")
     ap.add_argument("--out", default="results/campaign_bench")
     args = ap.parse_args()
     out = Path(args.out)
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    setup = codegen.default_setup()
-    spec = read_spec(SPEC, setup, args.draws)
+    setup, trajectory = setup_of(args.arm)
+    spec_path = SPEC if args.arm == "default" else tune_spec(out, trajectory)
+    spec = read_spec(spec_path, setup, args.draws)
     rows = plan(spec)
-    command = f"PYTHONPATH=. python bench/campaign_scaling.py --draws {args.draws} --exe-runs {args.exe_runs}"
-    result = {"command": command,
-              "spec": str(SPEC.relative_to(ROOT)), "runs": len(rows), "cpu": platform.processor() or platform.machine(),
+    command = (f"PYTHONPATH=TREE python bench/campaign_scaling.py --arm {args.arm} --draws {args.draws} "
+               f"--exe-runs {args.exe_runs}")
+    result = {"command": command, "tree": str(Path(codegen.__file__).resolve().parent.parent), "arm": setup.arm.name,
+              "spec": str(SPEC.relative_to(ROOT)) if args.arm == "default" else "the built-in tune spec, 4 modes",
+              "runs": len(rows), "cpu": platform.processor() or platform.machine(),
               "cores": os.cpu_count(), "date": time.strftime("%Y-%m-%d", time.gmtime())}
     for workers in (1, 2):
         folder = out / f"workers_{workers}"
         run_campaign(setup, spec, folder, workers=workers)
-        result[f"workers_{workers}"] = json.loads((folder / "timing.json").read_text())
-        print(f"{workers} worker(s): {result[f'workers_{workers}']['runs_per_s']:.1f} runs/s", flush=True)
-    loop = prepare_loop(setup, out / "bare")
+        result[f"workers_{workers}"] = timing = json.loads((folder / "timing.json").read_text())
+        timing["runs_per_s_per_core"] = timing["runs_per_s"] / min(workers, os.cpu_count() or 1)
+        print(f"{workers} worker(s): {timing['runs_per_s']:.2f} runs/s", flush=True)
+    setup = spec_setup(setup, spec.params)
+    loop = prepare_loop(setup, out / "bare", trajectory=trajectory)
     result["bare_library"] = bare_library(loop, spec, rows, setup)
     exe_rows = rows[:args.exe_runs]
     if spec.duration is None:

@@ -107,5 +107,9 @@ int main(int argc, char **argv) {
   printf("uwharness: %ld periods, loop %.6f s, total %.6f s", rows, t_loop, seconds() - t_start);
   if (sc.p_star_table > 0) printf(" (P* table before the loop %.6f s)", t_table);
   printf("\n");
+#ifdef LOOP_PROFILE
+  printf("loop_profile sensors %.6f controller %.6f row %.6f callback %.6f plant %.6f\n", loop_profile[0],
+         loop_profile[1], loop_profile[2], loop_profile[3], loop_profile[4]);
+#endif
   return 0;
 }

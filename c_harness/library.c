@@ -62,12 +62,26 @@ long uwh_abi(long *scenario_size, long *summary_size, long *reference_cols, long
   return MODEL_N;
 }
 
+/* The P* of every reference row (reference_load with the scenario's p): p_table[k * MODEL_N + i],
+ * `rows` * MODEL_N doubles, for uwh_run's p_table (made once, used by every run of the same p).
+ * Returns 0, or 2 with a message in err. */
+int uwh_p_star_table(const double *reference, long rows, const scenario_t *sc, double *p_table, char *err,
+                     long errlen) {
+  if (rows < 1) {
+    snprintf(err, (size_t)errlen, "rows %ld: expected a positive count", rows);
+    return 2;
+  }
+  return loop_p_star_table(sc, reference, rows, p_table, err, (size_t)errlen) != 0 ? 2 : 0;
+}
+
 /* One closed loop over reference[rows][REFERENCE_COLS] (row k at k * control_period) with scenario
  * *sc; errors count from t >= settle (s). work: `rows` * (1 + MODEL_N) doubles of scratch (the errors,
- * then the P* table when sc->p_star_table). Returns 0 when the run
+ * then the P* table when sc->p_star_table). p_table: NULL, or the P* of every row (uwh_p_star_table):
+ * controller_law with it each period instead of controller_step (the same numbers for load_from =
+ * "reference": controller_step computes that P* from the reference row). Returns 0 when the run
  * was made (finite or not, see out->finite), 2 on bad input (message in err). */
 int uwh_run(const double *reference, long rows, const scenario_t *sc, double settle, double *work,
-            uwh_summary_t *out, char *err, long errlen) {
+            const double *p_table, uwh_summary_t *out, char *err, long errlen) {
   summary_ctx_t c;
   double diverged_at = NAN;
   int rc;
@@ -83,9 +97,11 @@ int uwh_run(const double *reference, long rows, const scenario_t *sc, double set
   c.errors = work;
   c.max_abs_u = 0.0;
   c.count = c.saturated = c.periods = 0;
-  if (sc->p_star_table > 0 && loop_p_star_table(sc, reference, rows, work + rows, err, (size_t)errlen) != 0) return 2;
-  rc = loop_run(sc, reference, sc->p_star_table > 0 ? work + rows : NULL, rows, collect, &c, &diverged_at, err,
-                (size_t)errlen);
+  if (p_table == NULL && sc->p_star_table > 0) {
+    if (loop_p_star_table(sc, reference, rows, work + rows, err, (size_t)errlen) != 0) return 2;
+    p_table = work + rows;
+  }
+  rc = loop_run(sc, reference, p_table, rows, collect, &c, &diverged_at, err, (size_t)errlen);
   qsort(work, (size_t)c.count, sizeof *work, by_value);
   out->max_mm = c.count > 0 ? work[c.count - 1] : NAN;
   out->median_mm = c.count == 0 ? NAN : c.count % 2 ? work[c.count / 2]

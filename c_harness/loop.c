@@ -15,6 +15,21 @@
 #define N MODEL_N
 typedef model_real real_t;   /* the model's precision (double or float); the log is double */
 
+#ifdef LOOP_PROFILE
+/* A benchmark build only (bench/profile.py, -DLOOP_PROFILE): seconds spent per part of the loop,
+ * summed over every loop_run of the process (static state: not for the product's builds). */
+#include <time.h>
+double loop_profile[LOOP_PARTS];
+static double tick(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+#define PART(k) do { const double now_ = tick(); loop_profile[k] += now_ - mark_; mark_ = now_; } while (0)
+#else
+#define PART(k) do { } while (0)
+#endif
+
 int loop_check_arm(const scenario_t *sc, const char *where, char *err, size_t errlen) {
   if (strcmp(sc->arm_sha256, MODEL_ARM_SHA256) == 0) return 0;
   snprintf(err, errlen, "%s: arm_sha256 %.12s... is not the arm this model was generated from "
@@ -91,6 +106,9 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
   u_limit = (real_t)sc->voltage_limit;
   rng_seed(&rng, (uint64_t)sc->seed);
 
+#ifdef LOOP_PROFILE
+  double mark_ = tick();
+#endif
   for (k = 0; k < rows; k++) {
     const double *row = table + k * REFERENCE_COLS;
     const double t = row[0], *p_d = row + 1 + 3 * N;
@@ -117,6 +135,7 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     memcpy(held_q, q, sizeof q);
     memcpy(held_x2, x2, sizeof x2);
     memcpy(held_cur, cur, sizeof cur);
+    PART(LOOP_PART_SENSORS);
 #ifndef HARNESS_ST_CONTROLLER
     if (p_table != NULL) {
       for (i = 0; i < N; i++) p_star[i] = (real_t)p_table[k * N + i];
@@ -127,6 +146,7 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
       model_controller_step(q, x2, cur, q_d, qd_d, qdd_d, state, mode, &u_limit MODEL_STEP_P(p_ctrl), u, state_next,
                             p_star, p_hat);
     memcpy(state, state_next, sizeof state);
+    PART(LOOP_PART_CONTROLLER);
     model_gripper(q_true, p);
     for (i = 0; i < 3; i++) e2 = e2 + ((double)p[i] - p_d[i]) * ((double)p[i] - p_d[i]);
     log[0] = t;
@@ -140,7 +160,9 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     }
     for (i = 0; i < 3; i++) log[1 + 6 * N + i] = p[i];
     log[LOOP_COLS - 1] = sqrt(e2) * 1e3;
+    PART(LOOP_PART_ROW);
     if (on_row != NULL && (rc = on_row(ctx, k, log)) != 0) return rc;
+    PART(LOOP_PART_CALLBACK);
     for (i = 0; i < LOOP_COLS; i++) {
       if (!isfinite(log[i])) {
         snprintf(err, errlen, "t = %.6f s: logged value %d is not finite (the loop diverged)", t, i);
@@ -167,6 +189,7 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     }
     memcpy(u_prev, u, sizeof u);
     have_prev = 1;
+    PART(LOOP_PART_PLANT);
   }
   return 0;
 }

@@ -11,6 +11,14 @@
 #define LOOP_COLS (1 + 6 * MODEL_N + 4)   /* one logged row: t, q, x2, I, u, P_star, P_hat, p, err_mm */
 #define LOOP_U (1 + 3 * MODEL_N)          /* first u column of a row */
 
+/* The parts of a period a benchmark build (-DLOOP_PROFILE) times, into loop_profile[part] (s): the
+ * sensors and their faults, the controller, the gripper point and the logged row, the row's callback
+ * (uwharness: the CSV line; libuwh: the summary statistics), the plant's steps. */
+enum { LOOP_PART_SENSORS, LOOP_PART_CONTROLLER, LOOP_PART_ROW, LOOP_PART_CALLBACK, LOOP_PART_PLANT, LOOP_PARTS };
+#ifdef LOOP_PROFILE
+extern double loop_profile[LOOP_PARTS];
+#endif
+
 /* Called once per control period with the logged row (LOOP_COLS doubles, err_mm last), before the
  * row is checked for non-finite values; a non-zero return stops the loop with that code. */
 typedef int (*loop_row_fn)(void *ctx, long k, const double *row);

@@ -93,9 +93,22 @@ def _key(*parts) -> str:
     return h.hexdigest()
 
 
-def _compile(source: Path, flags: tuple[str, ...], includes: tuple[Path, ...], key: str, objects: Path) -> tuple:
-    """The object of ``source`` from the cache, or compiled into it; (path, seconds or None)."""
-    obj = objects / key[:2] / f"{key}.o"
+@dataclass(frozen=True)
+class Job:
+    """One object to make: ``label`` (the file), the command's parts and its cache key."""
+    label: str
+    source: Path
+    flags: tuple[str, ...]
+    includes: tuple[Path, ...]
+    key: str
+
+    def command(self, out) -> list:
+        return [CC, *self.flags, *(f"-I{p}" for p in self.includes), "-c", self.source, "-o", out]
+
+
+def _compile(job: Job, objects: Path) -> tuple:
+    """The object of ``job`` from the cache, or compiled into it; (path, seconds or None)."""
+    obj = objects / job.key[:2] / f"{job.key}.o"
     if obj.is_file():
         return obj, None
     obj.parent.mkdir(parents=True, exist_ok=True)
@@ -103,7 +116,7 @@ def _compile(source: Path, flags: tuple[str, ...], includes: tuple[Path, ...], k
     os.close(fd)
     start = time.perf_counter()
     try:
-        run_checked([CC, *flags, *(f"-I{p}" for p in includes), "-c", source, "-o", tmp], f"compiling {source.name}")
+        run_checked(job.command(tmp), f"compiling {job.source.name}")
         os.replace(tmp, obj)           # atomic: a concurrent build of the same key sees a whole object
     finally:
         if os.path.exists(tmp):
@@ -111,51 +124,66 @@ def _compile(source: Path, flags: tuple[str, ...], includes: tuple[Path, ...], k
     return obj, time.perf_counter() - start
 
 
-def build(name: str, units: dict[str, str], folder: Path, programs=("uwharness", "libuwh.so"),
-          jobs: int | None = None) -> tuple[dict[str, Path], Report]:
-    """Link ``programs`` of the model ``name`` (``units``: ``render_units``' files) into ``folder``;
-    returns program -> path and what was compiled. The units and model_config.h are written to
-    ``folder/src`` (what the objects were compiled from, to read or debug)."""
-    require(CC)
-    folder = Path(folder)
-    src = folder / "src"
+def sources(name: str, units: dict[str, str], folder: Path) -> Path:
+    """Writes the units and model_config.h into ``folder/src`` (what the objects are compiled from,
+    to read or debug; a file already equal is left alone); returns that folder."""
+    src = Path(folder) / "src"
     src.mkdir(parents=True, exist_ok=True)
-    upper = name.upper()
-    config = (C_HARNESS / "model_config.h.in").read_text().replace("@MODEL_NAME@", name).replace("@MODEL_UPPER@",
-                                                                                                 upper)
-    for fname, text in {**units, "model_config.h": config}.items():
+    for fname, text in {**units, "model_config.h": _config(name)}.items():
         path = src / fname
         if not path.is_file() or path.read_text() != text:
             path.write_text(text)
-    header = units[f"{name}.h"]
+    return src
+
+
+def _config(name: str) -> str:
+    text = (C_HARNESS / "model_config.h.in").read_text()
+    return text.replace("@MODEL_NAME@", name).replace("@MODEL_UPPER@", name.upper())
+
+
+def plan(name: str, units: dict[str, str], src: Path, programs, levels: dict | None = None,
+         harness_flags: tuple[str, ...] = ()) -> list[Job]:
+    """The objects ``programs`` need, largest first (they bound the wall time); ``levels``:
+    function -> optimisation flag instead of ``OPT_LEVEL``'s, ``harness_flags``: added to the harness's
+    own files (a benchmark's, e.g. -DLOOP_PROFILE)."""
+    levels = {**OPT_LEVEL, **(levels or {})}
+    header, config = units[f"{name}.h"], _config(name)
     harness_headers = "".join(p.read_text() for p in sorted(C_HARNESS.glob("*.h")))
-    wanted = {fn for p in programs for fn in PROGRAMS[p].functions}
-    jobs_list = []        # (label, source, flags, includes, key)
-    for fn in sorted(wanted):
+    jobs = []
+    for fn in sorted({fn for p in programs for fn in PROGRAMS[p].functions}):
         fname = f"{name}_{fn}.c"
         if fname not in units:
             raise ValueError(f"{name}: the harness needs {name}_{fn}, which this model does not export")
-        flags = (*GENERATED_FLAGS, OPT_LEVEL.get(fn, RELEASE[0]), RELEASE[1])
-        jobs_list.append((fname, src / fname, flags, (src,), _key(compiler_id(), *flags, header, units[fname])))
+        flags = (*GENERATED_FLAGS, levels.get(fn, RELEASE[0]), RELEASE[1])
+        jobs.append(Job(fname, src / fname, flags, (src,), _key(compiler_id(), *flags, header, units[fname])))
     for c in sorted({s for p in programs for s in PROGRAMS[p].sources}):
-        flags = (*HARNESS_FLAGS, *RELEASE)
-        text = (C_HARNESS / c).read_text()
-        jobs_list.append((c, C_HARNESS / c, flags, (src, C_HARNESS),
-                          _key(compiler_id(), *flags, header, config, harness_headers, text)))
+        flags = (*HARNESS_FLAGS, *RELEASE, *harness_flags)
+        jobs.append(Job(c, C_HARNESS / c, flags, (src, C_HARNESS),
+                        _key(compiler_id(), *flags, header, config, harness_headers, (C_HARNESS / c).read_text())))
+    return sorted(jobs, key=lambda j: -len(units.get(j.label, "")))
+
+
+def build(name: str, units: dict[str, str], folder: Path, programs=("uwharness", "libuwh.so"),
+          jobs: int | None = None, levels: dict | None = None,
+          harness_flags: tuple[str, ...] = ()) -> tuple[dict[str, Path], Report]:
+    """Link ``programs`` of the model ``name`` (``units``: ``render_units``' files) into ``folder``;
+    returns program -> path and what was compiled (``levels``, ``harness_flags``: as ``plan``'s)."""
+    require(CC)
+    folder = Path(folder)
+    todo = plan(name, units, sources(name, units, folder), programs, levels, harness_flags)
     objects = cache_dir() / "objects"
     report, start = Report(), time.perf_counter()
-    jobs_list.sort(key=lambda j: -len(units.get(j[0], "")))       # the largest first: they bound the wall time
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-        done = {j[0]: pool.submit(_compile, j[1], j[2], j[3], j[4], objects) for j in jobs_list}
-        obj = {label: f.result()[0] for label, f in done.items()}
-        for label, f in done.items():
-            report.compiled[label] = (f.result()[1], next(j[2] for j in jobs_list if j[0] == label)[-2])
+        done = {j.label: (j, pool.submit(_compile, j, objects)) for j in todo}
+        obj = {}
+        for label, (j, future) in done.items():
+            obj[label], seconds = future.result()
+            report.compiled[label] = (seconds, next(f for f in j.flags if f.startswith("-O")))
     link_start, out = time.perf_counter(), {}
     for p in programs:
         prog = PROGRAMS[p]
         files = [obj[c] for c in prog.sources] + [obj[f"{name}_{fn}.c"] for fn in prog.functions]
-        target = folder / p
-        tmp = folder / f".{p}.tmp"
+        target, tmp = folder / p, folder / f".{p}.tmp"
         run_checked([CC, *(["-shared"] if prog.shared else []), "-o", tmp, *files, "-lm"], f"linking {p}")
         os.replace(tmp, target)
         out[p] = target

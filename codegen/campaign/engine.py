@@ -104,18 +104,31 @@ def initial_state(ctx: Context, plant_p: list[float]) -> np.ndarray:
     return x0
 
 
+def uses_table(setup: Setup) -> bool:
+    """Whether a task computes the reference's load P* once (``library.Library.p_star_table``) and runs
+    controller_law with it: the controller takes P* from the reference (load_from = "reference", not
+    adaptive), so that controller_step would compute the same numbers from the same rows every period
+    (tests/test_campaign.py checks the summaries equal)."""
+    return setup.controller.load_from == "reference" and not setup.controller.adapt
+
+
 def run_batch(ctx: Context, rows: list[dict]) -> list[dict]:
     """The task: each run of ``rows`` through the library; returns the rows with their results.
     A row may carry runtime parameters (``spec.runtime_values``): ``plant.<entry>``, the
     ``plant.*_scale`` factors and ``controller.<field>`` (the context's setup must have them
-    runtime: ``spec.spec_setup``)."""
+    runtime: ``spec.spec_setup``). The reference's P* is made once per task and controller p."""
     lib, ref = library.load(ctx.library), _reference(ctx.reference)
-    out = []
+    out, tables = [], {}
     for row in rows:
         setup, faults = scenario_values(ctx.setup, row)
         p, plant_p = runtime_values(ctx.setup, row)
         start = time.perf_counter()
-        result = lib.run(ref, setup, mode_run(row["mode"]), initial_state(ctx, plant_p), faults, p, plant_p)
+        table = None
+        if uses_table(ctx.setup):
+            table = tables.get(tuple(p))
+            if table is None:
+                table = tables[tuple(p)] = lib.p_star_table(ref, setup, p)
+        result = lib.run(ref, setup, mode_run(row["mode"]), initial_state(ctx, plant_p), faults, p, plant_p, table)
         out.append({**row, **result, WALL: time.perf_counter() - start})
     return out
 

@@ -42,11 +42,8 @@ class Library:
     p_size: int = 0
     plant_p_size: int = 0
 
-    def run(self, reference: np.ndarray, setup: Setup, run: Run, x0: np.ndarray, faults: Faults,
-            p=None, plant_p=None) -> dict:
-        """One closed loop over ``reference`` (rows of the reference table); returns the summary
-        numbers (``SUMMARY_FIELDS``; finite as a bool). The friction step is the setup's scenario's;
-        ``p`` / ``plant_p``: the runtime parameters of the controller and the plant (default nominal)."""
+    def scenario(self, setup: Setup, run: Run, x0: np.ndarray, faults: Faults, p=None, plant_p=None):
+        """The scenario struct of one run (as ``write_scenario`` writes the file)."""
         c = setup.controller
         sc = self.scenario_type()
         sc.control_period = c.control_period
@@ -67,18 +64,42 @@ class Library:
             if len(values) != size:
                 raise ValueError(f"{name}: {len(values)} values for the library's {size}")
             getattr(sc, name)[:size] = values
+        return sc
+
+    def p_star_table(self, reference: np.ndarray, setup: Setup, p=None) -> np.ndarray:
+        """P* of every reference row (reference_load with the controller's ``p``): ``run``'s ``p_table``."""
+        sc = self.scenario(setup, Run("table", (0.0, 0.0, 0.0), ""), np.zeros(3 * self.n), Faults(), p)
+        reference = np.ascontiguousarray(reference, dtype=np.float64)
+        table, err = np.empty(len(reference) * self.n), ctypes.create_string_buffer(ERR_LEN)
+        if self.dll.uwh_p_star_table(_doubles(reference), len(reference), ctypes.byref(sc), _doubles(table), err,
+                                     ERR_LEN) != 0:
+            raise RuntimeError(f"uwh_p_star_table refused: {err.value.decode()}")
+        return table
+
+    def run(self, reference: np.ndarray, setup: Setup, run: Run, x0: np.ndarray, faults: Faults,
+            p=None, plant_p=None, p_table: np.ndarray | None = None) -> dict:
+        """One closed loop over ``reference`` (rows of the reference table); returns the summary
+        numbers (``SUMMARY_FIELDS``; finite as a bool). The friction step is the setup's scenario's;
+        ``p`` / ``plant_p``: the runtime parameters of the controller and the plant (default nominal);
+        ``p_table``: ``p_star_table``'s for this ``p`` (controller_law each period: for load_from =
+        "reference" the same numbers as controller_step, without its inverse dynamics)."""
+        sc = self.scenario(setup, run, x0, faults, p, plant_p)
         reference = np.ascontiguousarray(reference, dtype=np.float64)
         work = np.empty(len(reference) * (1 + self.n))
         out, err = Summary(), ctypes.create_string_buffer(ERR_LEN)
-        rc = self.dll.uwh_run(reference.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), len(reference),
-                              ctypes.byref(sc), setup.scenario.settle,
-                              work.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), ctypes.byref(out), err, ERR_LEN)
+        rc = self.dll.uwh_run(_doubles(reference), len(reference), ctypes.byref(sc), setup.scenario.settle,
+                              _doubles(work), None if p_table is None else _doubles(p_table), ctypes.byref(out), err,
+                              ERR_LEN)
         if rc != 0:
             raise RuntimeError(f"uwh_run refused the run: {err.value.decode()}")
         result = {name: getattr(out, name) for name in SUMMARY_FIELDS}
         result["finite"] = result["finite"] == 1.0 and all(math.isfinite(result[k]) for k in
                                                            ("max_mm", "median_mm", "max_abs_u_V"))
         return result
+
+
+def _doubles(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
 def c_keys(dll: ctypes.CDLL) -> list[CKey]:
@@ -112,6 +133,10 @@ def load(path: str) -> Library:
     except RuntimeError as exc:
         raise RuntimeError(f"{path}: {exc}: rebuild the library with this version") from None
     dll.uwh_run.restype = ctypes.c_int
-    dll.uwh_run.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_long, ctypes.c_void_p, ctypes.c_double,
-                            ctypes.POINTER(ctypes.c_double), ctypes.c_void_p, ctypes.c_char_p, ctypes.c_long]
+    doubles = ctypes.POINTER(ctypes.c_double)
+    dll.uwh_run.argtypes = [doubles, ctypes.c_long, ctypes.c_void_p, ctypes.c_double, doubles, doubles,
+                            ctypes.c_void_p, ctypes.c_char_p, ctypes.c_long]
+    dll.uwh_p_star_table.restype = ctypes.c_int
+    dll.uwh_p_star_table.argtypes = [doubles, ctypes.c_long, ctypes.c_void_p, doubles, ctypes.c_char_p,
+                                     ctypes.c_long]
     return Library(dll, n, scenario_type, reference_cols, p_size, plant_p_size)

@@ -13,6 +13,13 @@ on the earlier trials' objectives, which do not depend on the worker count: the 
 deterministic for a seed. Trial 0 is the setup's own settings (the baseline). Storage: SQLite in
 OUT (tuning.db), so an interrupted study resumes; a resumed TPE restarts its random stream, so a
 resumed study is reproducible from its database, not bit-equal to an uninterrupted one.
+Pruning (Optuna's MedianPruner, default on): a trial runs its draws PRUNE_STEP at a time, reports
+the objective of the draws so far after each step, and stops when that is worse than the median of
+the earlier trials at the same step (the same draws, so the values compare); a pruned trial is told
+as PRUNED and never becomes the best. The steps do not depend on the worker count (each step's
+draws are split over the workers), so a pruned study is deterministic for a seed as well; it is not
+the unpruned study (the sampler sees other trials): tests/test_tune.py holds its result within
+PRUNED_TOLERANCE of the unpruned one on a small study.
 Validation: the baseline and the best settings on held-out draws (the spec's seed + HOLDOUT_SEED).
 """
 from __future__ import annotations
@@ -38,6 +45,9 @@ from .spec import Spec, mode_run, spec_setup
 PENALTY_MM = 1e4          # mm, the max error a diverged run counts with
 HOLDOUT_SEED = 1000       # held-out draws: the spec's seed + this
 STUDY = "tune"
+PRUNE_STEP = 10           # draws per pruning step (a trial reports its objective after each)
+PRUNED_TOLERANCE = 0.10   # the held-out objective of a pruned study within this share of the unpruned one's
+                          # (tests/test_tune.py, a small study of the built-in arm)
 # field -> (low factor, high factor) around the setup's value, log-uniform
 SPACE = {"g_star": (0.05, 10.0), "k_obs": (0.1, 30.0), "tau_filter": (0.2, 5.0), "k_p": (0.25, 4.0),
          "k_i": (0.1, 10.0), "k_d": (0.25, 4.0)}
@@ -68,17 +78,38 @@ class Tuner:
     connection: engine.Connection
     base: dict                  # field -> the setup's value
     quantile: float
+    workers: int = 1
 
     def rows(self, spec: Spec, settings: dict) -> list[dict]:
         return trial_rows(engine.plan(spec), settings)
 
-    def evaluate(self, spec: Spec, settings: dict, batch: int) -> dict:
-        """The objective and the runs' numbers of one set of settings over the spec's draws."""
-        rows = self.rows(spec, settings)
+    def _run(self, rows: list[dict], batch: int) -> list[dict]:
+        """The rows on the cluster in tasks of at most ``batch``, spread over the workers; results in
+        row order (deterministic whatever ran them)."""
+        size = max(1, min(batch, -(-len(rows) // self.workers)))
         client = self.connection.client
-        futures = [client.submit(engine.run_batch, self.ctx, rows[k:k + batch], pure=False)
-                   for k in range(0, len(rows), batch)]
-        results = [r for f in futures for r in f.result()]       # in submission order: deterministic
+        futures = [client.submit(engine.run_batch, self.ctx, rows[k:k + size], pure=False)
+                   for k in range(0, len(rows), size)]
+        return [r for f in futures for r in f.result()]
+
+    def evaluate(self, spec: Spec, settings: dict, batch: int, trial=None) -> dict | None:
+        """The objective and the runs' numbers of one set of settings over the spec's draws. With a
+        ``trial``: PRUNE_STEP draws at a time, each step's objective reported to it; None when its
+        pruner stops it."""
+        rows = self.rows(spec, settings)
+        step = PRUNE_STEP if trial is not None else len(rows)
+        results = []
+        for k, first in enumerate(range(0, len(rows), step)):
+            results += self._run(rows[first:first + step], batch)
+            if trial is not None and first + step < len(rows):
+                trial.report(self.summary(results)["objective"], k)
+                if trial.should_prune():
+                    trial.set_user_attr("draws_run", len(results))
+                    return None
+        return self.summary(results)
+
+    def summary(self, results: list[dict]) -> dict:
+        """The objective (the quantile of the runs' max error, a diverged run PENALTY_MM) and more."""
         max_mm = np.array([r["max_mm"] if r["finite"] and math.isfinite(r["max_mm"]) else PENALTY_MM
                            for r in results])
         return {"objective": float(np.quantile(max_mm, self.quantile)), "median_of_max_mm": float(np.median(max_mm)),
@@ -111,8 +142,10 @@ def suggest(trial, base: dict, control_period: float) -> dict:
     return out
 
 
-def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: int) -> str:
+def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: int, prune: bool = True) -> str:
     what = [setup.arm.sha256, spec.digest(), mode, quantile, seed, {k: list(v) for k, v in SPACE.items()}]
+    if not prune:
+        what.append("no pruning")
     return hashlib.sha256(json.dumps(what, default=str).encode()).hexdigest()
 
 
@@ -125,36 +158,39 @@ def build(setup: Setup, spec: Spec, out: Path, connection, quantile: float, prog
     np.save(out / "build" / engine.REFERENCE, ref)
     ctx = engine.Context(str((loop.exe.parent / library.LIBRARY_NAME).resolve()),
                          str((out / "build" / engine.REFERENCE).resolve()), setup, tuple(float(v) for v in loop.x0))
-    return Tuner(ctx, connection, base, quantile)
+    workers = len(connection.client.scheduler_info(n_workers=-1)["workers"]) or 1
+    return Tuner(ctx, connection, base, quantile, workers)
 
 
 def tune(setup: Setup, spec: Spec, out: Path, trials: int, mode: str = "extended_observer", quantile: float = 0.95,
          seed: int = 0, workers=None, scheduler=None, holdout_runs: int | None = None,
-         progress: Progress = QUIET) -> dict:
+         progress: Progress = QUIET, prune: bool = True) -> dict:
     """Runs (or resumes) the study into ``out``; writes tuned.toml, trials.parquet, tuning.json and
-    objective.png; returns the tuning summary."""
+    objective.png; returns the tuning summary. ``prune``: Optuna's MedianPruner on PRUNE_STEP draws."""
     out = Path(out)
     connection = engine.client_for(workers, scheduler)     # a bad --scheduler: before anything is written
     try:
-        return _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress)
+        return _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress, prune)
     finally:
         connection.close()
 
 
-def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress) -> dict:
+def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_runs, progress, prune) -> dict:
     import optuna
     out.mkdir(parents=True, exist_ok=True)
-    digest = _config_digest(setup, spec, mode, quantile, seed)
+    digest = _config_digest(setup, spec, mode, quantile, seed, prune)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(study_name=STUDY, storage=f"sqlite:///{(out / 'tuning.db').resolve()}",
                                 sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True),
+                                pruner=optuna.pruners.MedianPruner() if prune else optuna.pruners.NopPruner(),
                                 direction="minimize", load_if_exists=True)
     if study.user_attrs.get("digest", digest) != digest:
         raise UsageError(f"--out {out}: holds a tuning study of another arm, spec, mode, quantile or seed: give "
                          f"another --out, or delete {out / 'tuning.db'} to start over")
     study.set_user_attr("digest", digest)
     tuner = build(setup, spec, out, connection, quantile, progress)
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    done = [t for t in study.trials if t.state in finished]
     if not study.trials:
         study.enqueue_trial(dict(tuner.base))                # trial 0: the setup's own settings
     start = time.monotonic()
@@ -170,6 +206,8 @@ def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_ru
                "spec": str(spec.path), "draws": spec.runs, "held_out_draws": holdout.runs,
                "held_out_seed": holdout.seed, "trials": len(study.trials), "seed": seed, "workers": n_workers,
                "seconds_this_session": round(train_s, 1), "baseline": tuner.base, "tuned": best,
+               "pruned": sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials),
+               "pruner": f"optuna MedianPruner, every {PRUNE_STEP} draws" if prune else "none",
                "baseline_objective_mm": {"training": check["baseline"]["training"],
                                          "held_out": check["baseline"]["held_out"]["objective"]},
                "tuned_objective_mm": {"training": check["tuned"]["training"],
@@ -180,6 +218,7 @@ def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_ru
 
 
 def _optimise(study, tuner: Tuner, spec: Spec, n: int, control_period: float, progress: Progress) -> None:
+    import optuna
     if n == 0:
         return
     from rich.progress import BarColumn, MofNCompleteColumn, Progress as Bar, TextColumn, TimeRemainingColumn
@@ -190,10 +229,13 @@ def _optimise(study, tuner: Tuner, spec: Spec, n: int, control_period: float, pr
         for _ in range(n):
             trial = study.ask()
             settings = suggest(trial, tuner.base, control_period)
-            result = tuner.evaluate(spec, settings, spec.batch)
-            for k, v in result.items():
-                trial.set_user_attr(k, v)
-            study.tell(trial, result["objective"])
+            result = tuner.evaluate(spec, settings, spec.batch, trial)
+            if result is None:
+                study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+            else:
+                for k, v in result.items():
+                    trial.set_user_attr(k, v)
+                study.tell(trial, result["objective"])
             bar.update(task, advance=1, best=f"{study.best_value:.3f} mm")
 
 
@@ -202,6 +244,8 @@ def write_outputs(out: Path, study, summary: dict) -> None:
     import pyarrow.parquet as pq
     rows = [{"trial": t.number, "state": t.state.name, "objective_mm": t.value, **t.params, **t.user_attrs}
             for t in study.trials]
+    columns = dict.fromkeys(k for r in rows for k in r)      # a pruned trial has no full-run numbers
+    rows = [{k: r.get(k) for k in columns} for r in rows]
     pq.write_table(pa.Table.from_pylist(rows), out / "trials.parquet")
     (out / "tuning.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "tuned.toml").write_text(tuned_toml(summary))

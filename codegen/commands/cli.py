@@ -339,6 +339,8 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     t.add_argument("--quantile", type=_quantile, default=0.95, help="objective: this quantile of the draws' max "
                    "gripper error (default 0.95; 1: the worst)")
     t.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    t.add_argument("--no-prune", action="store_true", help="run every trial's draws to the end (default: Optuna's "
+                   "MedianPruner stops a trial whose first draws are already worse than the median)")
     t.add_argument("--workers", type=_positive_int, help="worker processes of the local Dask cluster")
     t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
     t.set_defaults(func=_cmd_tune)

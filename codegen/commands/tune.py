@@ -28,11 +28,11 @@ def run_tune(setup: Setup, args, out: Path) -> dict:
     spec = tuning_spec(load_spec(setup, args.spec, args.runs, args.trajectory), args.mode, args.trajectory)
     progress = Progress()
     summary = tune(setup, spec, out, args.trials, args.mode, args.quantile, args.seed, args.workers, args.scheduler,
-                   args.held_out_runs, progress)
+                   args.held_out_runs, progress, prune=not args.no_prune)
     for name in ("baseline", "tuned"):
         o = summary[f"{name}_objective_mm"]
         print(f"{name:9s} {summary['objective']}: training {o['training']:.3f}, held-out {o['held_out']:.3f}  "
               + ", ".join(f"{k} = {v:.4g}" for k, v in summary[name].items()))
     print(f"wrote {out}/tuned.toml, trials.parquet, tuning.json, objective.png ({summary['trials']} trials, "
-          f"{summary['seconds_this_session']} s)")
+          f"{summary['pruned']} pruned, {summary['seconds_this_session']} s)")
     return summary
