@@ -92,6 +92,9 @@ TIERS = {
     "test_reliability.py::test_generating_twice_is_byte_identical": (SLOW,),
     "test_trajectory_file.py::test_main_job_on_a_four_joint_prismatic_arm_in_water": (SLOW,),
     "test_tune.py::test_a_small_study_writes_its_outputs_starts_from_the_baseline_and_resumes": (SLOW,),
+    "test_tune.py::test_a_pruned_study_reaches_the_unpruned_objective_within_its_tolerance": (SLOW,),
+    "test_build.py::test_the_cache_compiles_a_function_once_and_again_only_when_it_changes": (SLOW,),
+    "test_build.py::test_the_harness_it_links_runs_as_the_cmake_build": (SLOW,),
     "test_urdf.py::test_underwater_urdf_arm_derives_cylinders_generates_and_equals_casadi": (SLOW,),
     "test_urdf.py::test_generate_writes_the_derived_cylinders_next_to_the_code": (SLOW,),
     "test_urdf.py::test_structurally_sparse_mass_matrix_is_exported_dense": (SLOW,),
@@ -118,6 +121,7 @@ ALONE = {
     "test_plc.py::test_closed_loop_with_the_st_controller_reproduces_the_c_run": 61,
     "test_parameters.py::test_generated_c_with_p_equals_casadi_bit_for_bit": 63,
     "test_tune.py::test_a_small_study_writes_its_outputs_starts_from_the_baseline_and_resumes": 60,
+    "test_tune.py::test_a_pruned_study_reaches_the_unpruned_objective_within_its_tolerance": 90,
     "test_trajectory_file.py::test_main_job_on_a_four_joint_prismatic_arm_in_water": 57,
     "test_extras.py::test_run_without_the_plots_extra_writes_everything_but_the_figure": 41,
 }

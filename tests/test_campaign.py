@@ -258,3 +258,24 @@ def test_latin_hypercube_fills_every_stratum_and_random_draws_do_not_depend_on_t
     path.write_text(SPEC.replace("seed = 11", "seed = 11\nsampling = \"random\""))
     small, large = plan(read_spec(path, setup, runs=5)), plan(read_spec(path, setup, runs=40))
     assert small == large[:len(small)], "random draws of the first runs changed with the number of runs"
+
+
+def test_a_task_with_the_reference_load_made_once_equals_controller_step_runs(setup, spec_file, tmp_path, monkeypatch):
+    """A task makes the reference's P* once and runs controller_law with it (engine.uses_table): its
+    results equal, to the bit, the same rows run with controller_step computing P* every period."""
+    from codegen.campaign import engine
+    from codegen.simulation.harness import prepare_loop
+    spec = read_spec(spec_file, setup)
+    loop = prepare_loop(setup, tmp_path, trajectory=spec.trajectory)
+    np.save(tmp_path / "reference.npy", engine.cut_reference(loop.ref.matrix(), spec.duration))
+    ctx = engine.Context(str(loop.exe.parent / "libuwh.so"), str(tmp_path / "reference.npy"), setup,
+                         tuple(float(v) for v in loop.x0))
+    rows = engine.plan(spec)[:12]
+    assert engine.uses_table(setup)
+    with_table = engine.run_batch(ctx, rows)
+    monkeypatch.setattr(engine, "uses_table", lambda s: False)
+    online = engine.run_batch(ctx, rows)
+    for a, b in zip(with_table, online):
+        for key in (k for k in a if k != engine.WALL):
+            assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), \
+                f"run {a['run']}, {key}: {a[key]!r} with the table vs {b[key]!r} online"

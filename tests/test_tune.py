@@ -62,3 +62,18 @@ def test_a_small_study_writes_its_outputs_starts_from_the_baseline_and_resumes(t
     assert main(base + ["--trials", "3"]) == 0
     again = pq.read_table(out / "trials.parquet").to_pylist()
     assert [t["trial"] for t in again] == [0, 1, 2] and again[:2] == trials, "resumed: the first trials kept"
+
+
+def test_a_pruned_study_reaches_the_unpruned_objective_within_its_tolerance(tmp_path):
+    """Optuna's MedianPruner stops trials after PRUNE_STEP draws: the tuned held-out objective stays
+    within PRUNED_TOLERANCE of the same study without pruning, and some trials were pruned."""
+    from codegen.campaign.tune import PRUNE_STEP, PRUNED_TOLERANCE
+    base = ["tune", "--trajectory", TRAJECTORY, "--trials", "16", "--runs", str(3 * PRUNE_STEP), "--workers", "1"]
+    summaries = {}
+    for label, extra in (("pruned", []), ("unpruned", ["--no-prune"])):
+        assert main(base + extra + ["--out", str(tmp_path / label)]) == 0
+        summaries[label] = json.loads((tmp_path / label / "tuning.json").read_text())
+    assert summaries["pruned"]["pruned"] > 0 and summaries["unpruned"]["pruned"] == 0
+    pruned, unpruned = (summaries[k]["tuned_objective_mm"]["held_out"] for k in ("pruned", "unpruned"))
+    assert pruned <= unpruned * (1 + PRUNED_TOLERANCE), (f"held-out p95 {pruned:.3f} mm pruned vs {unpruned:.3f} mm "
+                                                          f"unpruned: more than {PRUNED_TOLERANCE:.0%} worse")

@@ -269,7 +269,7 @@ def plot_objective(path: Path, rows: list[dict], summary: dict) -> bool:
     fig = figure(figsize=(7, 4))
     if fig is None:
         return False
-    done = [(r["trial"], r["objective_mm"]) for r in rows if r["objective_mm"] is not None]
+    done = [(r["trial"], r["objective_mm"]) for r in rows if r["state"] == "COMPLETE"]   # not the pruned
     x = np.array([d[0] for d in done])
     y = np.array([d[1] for d in done])
     ax = fig.subplots()
