@@ -253,13 +253,43 @@ def run_profile(setup, trajectory, folder: Path) -> dict:
     return {"split_s": split, "compile_files": files, "c_equals_python": same}
 
 
+def table(before: dict, after: dict) -> str:
+    """The markdown rows of docs/performance.md's profile table: stage, before s, after s."""
+    rows = []
+    for key in dict.fromkeys([*before["run"]["split_s"], *after["run"]["split_s"]]):
+        b, a = before["run"]["split_s"].get(key), after["run"]["split_s"].get(key)
+        rows.append((f"`run`: {key}", b, a))
+    for what in ("campaign_task", "tuning_trial"):
+        for key in dict.fromkeys([*before[what]["split_s"], *after[what]["split_s"]]):
+            rows.append((f"{what.replace('_', ' ')} ({after[what]['runs']} runs): {key}",
+                         before[what]["split_s"].get(key), after[what]["split_s"].get(key)))
+        rows.append((f"{what.replace('_', ' ')}: ms per run", before[what]["ms_per_run"], after[what]["ms_per_run"]))
+    rows.append(("Dask: a 1-worker cluster's start", before["dask"]["cluster_start_s"], after["dask"]["cluster_start_s"]))
+    rows.append(("Dask: a task's round trip, ms", before["dask"]["task_round_trip_ms"],
+                 after["dask"]["task_round_trip_ms"]))
+    rows.append(("Optuna: ask + tell at trial 200, ms", before["optuna"]["ms"], after["optuna"]["ms"]))
+
+    def cell(v):
+        return "" if v is None else f"{v:.3g}"
+    lines = ["| stage | before, s | after, s |", "| --- | --- | --- |"]
+    lines += [f"| {k} | {cell(b)} | {cell(a)} |" for k, b, a in rows]
+    load = [f"{d['load_average_start'][0]:.1f}-{d['load_average_end'][0]:.1f}" for d in (before, after)]
+    lines.append(f"| load average (1 min, start-end) | {load[0]} | {load[1]} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--table", nargs=2, metavar=("BEFORE.json", "AFTER.json"),
+                    help="print the markdown table of two profiles and exit")
     ap.add_argument("--arm", choices=ARMS, default="default")
     ap.add_argument("--label", default="after")
     ap.add_argument("--task-runs", type=int, default=20)
     ap.add_argument("--trial-runs", type=int, default=50)
     args = ap.parse_args()
+    if args.table:
+        print(table(*(json.loads(Path(p).read_text()) for p in args.table)))
+        return
     setup, trajectory = setup_of(args.arm)
     result = {"command": f"PYTHONPATH=TREE python bench/profile.py --arm {args.arm} --label {args.label} "
                          f"--task-runs {args.task_runs} --trial-runs {args.trial_runs}",
