@@ -42,10 +42,12 @@ def _sections(obj: Path) -> dict[str, int]:
 
 
 def _stack(su: Path, name: str) -> int:
-    """Worst stack of a call: the flat entry's frame, or the CasADi-convention entry's frame plus
-    the flat entry it calls (libm excluded)."""
+    """Worst stack of a call: the flat entry's frame (plus the frame of the function it calls per
+    stage, if any), or the CasADi-convention entry's frame plus the flat entry (libm excluded)."""
     frames = {m[0]: int(m[1]) for m in re.findall(r":([\w.]+)\s+(\d+)\s+\w+", su.read_text())}
-    flat = frames.get(f"{name}_eval", 0)
+    # the static function a plant step calls once per stage (export.c_emitter.helper_name)
+    called = max((v for k, v in frames.items() if re.search(r"_(body|x\d+)$", k)), default=0)
+    flat = frames.get(f"{name}_eval", 0) + called
     return max(flat, frames.get(name, 0) + flat)
 
 

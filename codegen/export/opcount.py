@@ -14,11 +14,18 @@ _KIND_OF = {op: kind for kind, ops in KINDS.items() for op in ops}
 
 
 def op_counts(f: ca.Function) -> dict[str, int]:
-    """Arithmetic operations by kind (inputs, outputs and constants not counted)."""
+    """Arithmetic operations by kind (inputs, outputs and constants not counted); a call to another
+    function (the plant's ODE, once per stage) counts that function's operations."""
     counts = Counter({k: 0 for k in KINDS})
+    sx = None
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         if op in UNCOUNTED:
+            continue
+        if op == ca.OP_CALL:
+            sx = f.instructions_sx() if sx is None else sx
+            inner = op_counts(ca.SX(sx[k]).which_function())
+            counts.update({kind: n for kind, n in inner.items() if kind != "total"})
             continue
         counts[_KIND_OF.get(op, "other")] += 1
     counts["total"] = sum(v for k, v in counts.items() if k != "total")
