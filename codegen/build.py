@@ -5,10 +5,11 @@ A command asks for programs (``build``: ``uwharness``, ``libuwh.so``, ``uwhang``
 knows the harness sources and the generated functions each program links (``PROGRAMS``), compiles
 each function of ``export.render.render_units`` as a file of its own (a program links only what it
 calls: ``run`` compiles no batched plant, no regressor), on every core at once, the largest first,
-with the optimisation level ``OPT_LEVEL`` chose by measured runtime cost. An object is cached under
+with the optimisation level ``OPT_LEVEL`` chosen by measured runtime cost. An object is cached under
 the SHA-256 of what makes it (compiler, flags, its source and the headers it reads) in
-``cache_dir()``, so ``run``, ``faults``, ``campaign`` and ``tune`` on the same arm compile a function
-once; the programs are linked into the command's folder each time (a fraction of a second).
+``cache_dir()``, so ``run``, ``faults``, ``campaign`` and ``tune`` compile a function of the same
+source once (``run`` and ``faults`` on the same arm share everything; ``campaign`` and ``tune`` their
+plant, whose coefficients are runtime); the programs are linked into the command's folder each time (a fraction of a second).
 The flags are CMake's for c_harness/ (``-O3 -DNDEBUG`` and the harness's warnings as errors; the
 generated files with the header's recommended flags): the results are those of the CMake build.
 """
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import subprocess
 import tempfile
 import time
@@ -172,6 +172,10 @@ def build(name: str, units: dict[str, str], folder: Path, programs=("uwharness",
     folder = Path(folder)
     todo = plan(name, units, sources(name, units, folder), programs, levels, harness_flags)
     objects = cache_dir() / "objects"
+    try:
+        objects.mkdir(parents=True, exist_ok=True)
+    except OSError:                    # no cache where it should be (read-only home): this build's own
+        objects = folder / "objects"
     report, start = Report(), time.perf_counter()
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
         done = {j.label: (j, pool.submit(_compile, j, objects)) for j in todo}
@@ -191,7 +195,3 @@ def build(name: str, units: dict[str, str], folder: Path, programs=("uwharness",
     report.wall_s = time.perf_counter() - start
     return out, report
 
-
-def clear_cache() -> None:
-    """Remove every cached object (the next build compiles everything)."""
-    shutil.rmtree(cache_dir() / "objects", ignore_errors=True)
