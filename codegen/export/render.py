@@ -33,6 +33,7 @@ from ..paths import DEFAULT_ARM, TEMPLATES
 from ..tools import MATH_C_FLAGS, STRICT_C_FLAGS
 from .c_emitter import c_function, c_literal
 from .ir import kernel
+from .record import record_line
 from .st_emitter import controller_block, st_function_block, st_type, tanh_function
 
 
@@ -174,7 +175,8 @@ def render_st(setup: Setup, exports: list[Export], precision: str = "double") ->
                       if p["name"] != p["c_name"]})
     helpers = [tanh_function(name, real)] if any(b["uses_tanh"] for b in blocks) else []
     context = dict(_header_context(setup), real=real, blocks=blocks, controller=controller, helpers=helpers,
-                   renamed=renamed, regenerate=regenerate_command(setup, "st", precision))
+                   renamed=renamed, regenerate=regenerate_command(setup, "st", precision),
+                   record=record_line(setup, "st", precision))
     return {f"{name}.st": environment().get_template("model.in.st").render(context),
             f"{name}.xml": environment(autoescape=True).get_template("model.in.xml").render(context)}
 
@@ -209,7 +211,7 @@ def render(setup: Setup, exports: list[Export], precision: str = "double") -> di
                    state_blocks=_state_view(arm, setup.controller),
                    strict_flags=" ".join(STRICT_C_FLAGS[1:]), math_flags=" ".join(MATH_C_FLAGS),
                    warning_flags=" ".join(f for f in STRICT_C_FLAGS[1:] if f != "-Werror"),
-                   regenerate=regenerate_command(setup, "c", precision),
+                   regenerate=regenerate_command(setup, "c", precision), record=record_line(setup, "c", precision),
                    gear_ratios=", ".join(c_literal(link.drive.i_p, real) for link in arm.links),
                    limits=_limits_view(setup, real),
                    params=_params_view(setup_entries(arm, setup.controller), real),
