@@ -94,13 +94,6 @@ def test_rls_bounded_estimate_is_the_projection_onto_nonnegative_coefficients(se
     assert theta.min() < 0.0, "the data never pulled an estimate below 0"
 
 
-def _float_call(dll, f, args):
-    c_in = [(ctypes.c_float * len(a))(*a) for a in args]
-    c_out = [(ctypes.c_float * f.numel_out(i))() for i in range(f.n_out())]
-    assert getattr(dll, f"{f.name()}_eval")(*c_in, *c_out) == 0
-    return [np.array(o[:], dtype=np.float64) for o in c_out]
-
-
 @pytest.fixture(scope="module")
 def built(setup, tmp_path_factory):
     require_tools("gcc")
@@ -146,7 +139,7 @@ def test_float_covariance_stays_positive_definite_over_1e5_updates(setup, built)
         if k % 10 == 0:       # the regressor in double is the slow part: refresh it every 10 updates
             y, tau0 = (np.array(v) for v in reg(q, qd, qdd, ZERO, ZERO, ZERO, ZERO))
         tau = tau0.ravel() + y @ truth + 0.05 * noise.standard_normal(arm.n)
-        theta, ud, _ = _float_call(dll, f, [q, qd, qdd, tau, theta, ud])
+        theta, ud, _ = call_flat(dll, f, [q, qd, qdd, tau, theta, ud], "float")
         if k % FLOAT_CHECK_EVERY == 0 or k == FLOAT_STEPS - 1:
             assert np.all(np.isfinite(theta)) and np.all(np.isfinite(ud)), f"update {k}: not finite"
             assert ud[:m].min() > 0, f"update {k}: D has {ud[:m].min():.3e}"
