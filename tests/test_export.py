@@ -2,19 +2,22 @@
 in-process CasADi and to CasADi's own code generator; generated/ not stale."""
 import ctypes
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
 import codegen
-from codegen.commands.generate import default_folder
+from codegen.commands.generate import default_folder, generate
 from codegen.export.c_source import casadi_reference
 from codegen.export.catalog import all_exports
 from codegen.export.ir import UnsupportedOperation, kernel
-from codegen.export.render import MANIFEST, manifest_text, render, write
+from codegen.export.render import MANIFEST, render, write
+from codegen.export.stale import compare_folders
 
 from cbuild import call_flat, casadi_outputs, compile_shared, random_inputs
 from tools import REPO
@@ -131,30 +134,41 @@ def test_structurally_zero_outputs_are_written_dense():
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_generated_folder_is_up_to_date(precision):
+def test_generated_folder_is_up_to_date(precision, tmp_path):
+    """The committed folder against a fresh generation, as ``check`` compares (export.stale)."""
     setup = codegen.default_setup()
-    files = render(setup, all_exports(setup), precision)
-    files[MANIFEST] = manifest_text(files)
     committed = REPO / default_folder(setup.arm.name, precision)
-    stale = [name for name, text in files.items()
-             if not (committed / name).exists() or (committed / name).read_text() != text]
-    extra = sorted(p.name for p in committed.iterdir() if p.name not in files)
+    generate(setup, tmp_path / "fresh", precision)
+    stale = [d.describe() for d in compare_folders(tmp_path / "fresh", committed)]
+    extra = sorted(p.name for p in committed.iterdir() if not (tmp_path / "fresh" / p.name).exists())
     assert not stale and not extra, (f"generated/{setup.arm.name} is stale ({stale}) or has extra files ({extra}): "
                                      f"run `python -m codegen generate --precision {precision}` and commit")
 
 
-def test_generation_is_deterministic(tmp_path):
-    """Two separate processes with different hash seeds (set and dict order, ids) write the same bytes."""
+@pytest.mark.parametrize("arm, options", [(None, ()), ("examples/arms/cartesian4.toml", ("--precision", "float")),
+                                           ("examples/arms/cartesian4.toml", ("--target", "st"))],
+                         ids=["puma3", "cartesian4-float", "cartesian4-st"])
+def test_generation_is_deterministic(tmp_path, arm, options):
+    """Two separate processes with different hash seeds (set and dict order, ids), run from different
+    working folders, with the arm file given relative in one and absolute in the other, writing into
+    different output folders (relative, absolute and nested), write the same bytes."""
+    runs = [(tmp_path / "one", "1", "out", arm), (tmp_path / "two" / "deeper", "2", str(tmp_path / "else" / "model"),
+                                                  str(REPO / arm) if arm else None)]
     folders = []
-    for seed in ("1", "2"):
-        out = tmp_path / f"seed{seed}"
-        proc = subprocess.run([sys.executable, "-m", "codegen", "generate", "--out", str(out)], cwd=REPO,
-                              capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": seed})
+    for cwd, seed, out, arm_arg in runs:
+        cwd.mkdir(parents=True)
+        if arm_arg and not Path(arm_arg).is_absolute():          # a relative path, as from the user's checkout
+            (cwd / arm_arg).parent.mkdir(parents=True)
+            shutil.copy(REPO / arm_arg, cwd / arm_arg)
+        proc = subprocess.run([sys.executable, "-m", "codegen", "generate", *([arm_arg] if arm_arg else []), *options,
+                               "--out", out], cwd=cwd, capture_output=True, text=True,
+                              env={**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(REPO)})
         assert proc.returncode == 0, proc.stderr
-        folders.append({p.name: p.read_bytes() for p in sorted(out.iterdir())})
+        written = cwd / out if not Path(out).is_absolute() else Path(out)
+        folders.append({p.name: p.read_bytes() for p in sorted(written.iterdir())})
     assert folders[0].keys() == folders[1].keys(), (sorted(folders[0]), sorted(folders[1]))
     differ = [name for name in folders[0] if folders[0][name] != folders[1][name]]
-    assert not differ, f"generate wrote different bytes in two processes: {differ}"
+    assert not differ, f"generate wrote different bytes from two folders and processes: {differ}"
 
 
 def test_cmake_builds_generated_library(tmp_path):
