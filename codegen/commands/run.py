@@ -4,7 +4,6 @@ summary.json)."""
 from __future__ import annotations
 
 import json
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +11,11 @@ import numpy as np
 from ..description.settings import Setup
 from ..extras import figure, no_figure
 from ..progress import Progress
-from ..simulation.closed_loop import (RUNS, WARNING_CAUSES, LoopFunctions, Run, log_columns, simulate, voltage_limit,
-                                      warning_counts)
+from ..simulation.c_vs_python import loop_difference, run_both
+from ..simulation.closed_loop import RUNS, WARNING_CAUSES, Run, voltage_limit, warning_counts
 from ..simulation.faults import NONE
-from ..simulation.compare import angle_difference, error_stats, first_difference
+from ..simulation.compare import angle_difference, error_stats
 from ..simulation.harness import prepare_loop
-from ..simulation.harness_io import write_log
 
 FIGURE_FLOOR_MM = 1e-3   # errors below 1 um are drawn at the floor (start from rest: 0 at t = 0)
 
@@ -67,16 +65,7 @@ def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Pr
     progress = progress or Progress()
     loop = prepare_loop(setup, Path(out), progress, trajectory=trajectory)
     n = setup.arm.n
-    progress(f"running {len(runs)} scenarios in C (background) and in Python")
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        c_jobs = {r.name: pool.submit(loop.run_c, r, r.name) for r in runs}
-        fns = LoopFunctions.of(setup)
-        py_logs = {}
-        for run in runs:
-            py_logs[run.name] = simulate(setup, loop.ref, run, fns)
-            write_log(loop.folder / f"{run.name}_python.csv", log_columns(n), py_logs[run.name])
-            progress(f"  Python reference: {run.label} done")
-        c_logs = {name: job.result() for name, job in c_jobs.items()}
+    c_logs, py_logs = run_both(loop, runs, progress)
     progress("comparing C with Python, plotting")
     summary = {"arm": setup.arm.name, "settle_s": setup.scenario.settle, "runs": {},
                "trajectory": str(trajectory) if trajectory else "the paper's path"}
@@ -84,7 +73,10 @@ def main_job(setup: Setup, out: Path, runs: tuple[Run, ...] = RUNS, progress: Pr
         c, py = c_logs[run.name], py_logs[run.name]
         s = error_stats(c, setup.scenario.settle)
         s["c_vs_python_max_dq_rad"] = angle_difference(c, py, n)
-        s["bit_identical"] = first_difference(c, py, log_columns(n), 0.0) is None
+        first = loop_difference(n, c, py)
+        s["bit_identical"] = first is None
+        if first is not None:
+            s["first_difference"] = {"t_s": float(c[first[0], 0]), "column": first[1], "difference": first[2]}
         s["label"] = run.label
         s["warnings"] = warning_counts(setup, c, run, voltage_limit(setup.controller, NONE))
         s["warnings_c_equal_python"] = s["warnings"] == warning_counts(setup, py, run,

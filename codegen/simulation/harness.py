@@ -72,18 +72,21 @@ class Loop:
 
 
 def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double",
-                 trajectory=None) -> Loop:
-    """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path."""
+                 trajectory=None, model: Path | None = None) -> Loop:
+    """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path.
+    ``model``: a generated C folder of the arm to build the harness against (default: generate one in
+    ``folder``)."""
     progress("reference trajectory" + (f" from {trajectory}" if trajectory else " (the paper's path, by IK)"))
     ref = reference(setup, trajectory)
-    exports = all_exports(setup)
-    check_finite(setup, exports)                 # before anything is written
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     name = setup.arm.name
-    model = folder / "generated" / (name if precision == "double" else f"{name}_{precision}")
-    progress(f"generating C for {name} into {model}")
-    write(render(setup, exports, precision), model)
+    if model is None:
+        exports = all_exports(setup)
+        check_finite(setup, exports)                 # before anything is written
+        model = folder / "generated" / (name if precision == "double" else f"{name}_{precision}")
+        progress(f"generating C for {name} into {model}")
+        write(render(setup, exports, precision), model)
+    folder.mkdir(parents=True, exist_ok=True)
     progress("building the C harness (CMake)")
     exe = build_harness(model, name, (folder / f"build_{precision}").resolve())
     ref_csv = folder / "reference.csv"
