@@ -41,6 +41,16 @@ TIERS = {
     "test_drives.py::test_sacd_with_paper_inductance_departs_only_by_the_dropped_term": (SLOW,),
     "test_campaign.py": (SLOW,),
     "test_campaign_inputs.py": (SLOW,),
+    "test_check.py": (SLOW,),
+    "test_check.py::test_the_header_records_what_generated_it": (),
+    "test_check.py::test_stale_names_the_file_and_the_first_differing_line": (),
+    "test_check.py::test_a_record_that_differs_says_what_changed": (),
+    "test_check.py::test_an_expected_option_the_folder_lacks_fails_as_options": (),
+    "test_check.py::test_bad_usage_exits_2_with_one_line": (),
+    "test_check.py::test_record_line_is_inside_the_first_comment": (),
+    "test_check.py::test_full_level_passes_on_the_built_in_arm": (SLOW, TOOLS),
+    "test_check.py::test_an_m4f_budget_exceeded_fails_naming_it": (SLOW, TOOLS),
+    "test_check.py::test_an_st_folder_is_compared_through_matiec": (SLOW, TOOLS),
     "test_closed_loop.py": (SLOW,),
     "test_embedded.py": (SLOW, TOOLS),
     "test_embedded.py::test_float_object_code_has_no_double": (TOOLS,),
@@ -101,6 +111,7 @@ TIERS = {
 # run, to order the units); a key is "file::test" or "file::test[params]", as in TIERS
 ALONE = {
     "test_embedded.py::test_report_static_analysis": 330,
+    "test_check.py::test_full_level_passes_on_the_built_in_arm": 140,
     "test_embedded.py::test_report_function_costs": 180,
     "test_embedded.py::test_report_firmware": 40,
     "test_embedded.py::test_report_plc": 40,
@@ -123,7 +134,7 @@ ALONE = {
 }
 # a file's unit, the seconds of its tests not in ALONE (estimates from --durations of the full suite: only
 # the order of the units depends on them), else FILE_DEFAULT_S per test
-FILE_SECONDS = {"test_campaign.py": 250, "test_parameters.py": 200, "test_fmu.py": 120, "test_reliability.py": 120,
+FILE_SECONDS = {"test_campaign.py": 250, "test_check.py": 150, "test_parameters.py": 200, "test_fmu.py": 120, "test_reliability.py": 120,
                 "test_faults.py": 90, "test_closed_loop.py": 80, "test_campaign_inputs.py": 80, "test_export.py": 80,
                 "test_vehicle.py": 60, "test_identification.py": 60, "test_urdf.py": 60, "test_new_arm.py": 60,
                 "test_emitter_fuzz.py": 60, "test_package.py": 60, "test_rls.py": 50, "test_header.py": 40,
@@ -135,7 +146,7 @@ FILE_DEFAULT_S = 0.5
 # A skip whose reason names one of these fails in CI.
 CI_PROVIDES = ("cmake", "ctest", "gcc", "g++", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump",
                "qemu-system-arm", "cppcheck", "clang", "valgrind", "matiec", "iec2c", "PLCopen",
-               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data")
+               "pinocchio", "yourdfpy", "lxml", "blark", "example-robot-data", "example_robot_data", "junitparser", "yaml")
 
 
 def _keys(nodeid: str) -> tuple:

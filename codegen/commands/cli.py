@@ -22,6 +22,7 @@ from ..embedded import REPORT_STAGES
 from ..export.ir import UnsupportedOperation
 from ..extras import require_all
 from ..paths import DEFAULT_ARM, ToolMissing, UsageError
+from ..progress import Progress
 
 DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive observer and correction "
                "laws of a manipulator as dependency-free C, and check them in closed loop.")
@@ -114,10 +115,45 @@ def _cmd_run(args) -> int:
         main_hang(setup, _out_dir(args.out), args.trajectory, passive=args.passive)
         return 0
     summary = main_job(setup, _out_dir(args.out), trajectory=args.trajectory)
-    different = [k for k, v in summary["runs"].items() if not v["bit_identical"]]
+    different = {k: v["first_difference"] for k, v in summary["runs"].items() if not v["bit_identical"]}
     if different:
-        print(f"warning: C and Python differ in {', '.join(different)}", file=sys.stderr)
+        first = next(iter(different.values()))
+        print(f"error: C and Python differ in {', '.join(different)} (first: t = {first['t_s']:g} s, column "
+              f"{first['column']}, by {first['difference']:.3g}): the C harness or the generated C does not compute "
+              "what the Python reference does; the logs are in --out", file=sys.stderr)
+        return 1
     return 0
+
+
+def _report_path(path: str | None, option: str) -> None:
+    if path and Path(path).is_dir():
+        raise UsageError(f"{option} {path}: is a folder; give the report file's path (e.g. {Path(path) / 'check.xml'})")
+
+
+def _cmd_check(args) -> int:
+    from ..simulation.derived import check_limits
+    from ..simulation.trajectory import reference
+    from .check import run_checks, subject
+    from .check_report import print_table, write_reports
+    _report_path(args.junit, "--junit")
+    _report_path(args.json, "--json")
+    budgets = {"flash_bytes": args.flash_budget, "stack_bytes": args.stack_budget}
+    setup = load(args.arm_file, args.hydro)        # as generate loads it: the settings the folder was made with
+    s = subject(setup, Path(args.generated), _arm_args(args), args.target, args.precision)
+    full_c = args.level == "full" and s.target == "c"
+    for given, option in ((args.trajectory, "--trajectory"), (args.flash_budget, "--flash-budget"),
+                          (args.stack_budget, "--stack-budget"), ("m4f" in args.require, "--require m4f")):
+        if given and not full_c:
+            raise UsageError(f"{option}: goes with --level full on a C folder (the loop and m4f checks)")
+    if "st" in args.require and not (full_c or s.target == "st"):
+        raise UsageError("--require st: the st check runs with --level full (or on a Structured Text folder)")
+    if full_c and s.precision == "double":            # a path the loop cannot follow fails before minutes of builds
+        check_limits(setup, reference(setup, args.trajectory), str(args.trajectory or "the paper's path"))
+    results = run_checks(s, args.level, args.trajectory, set(args.require), budgets, Progress())
+    print_table(results)
+    for path in write_reports(results, setup.arm.name, str(s.folder), args.level, args.junit, args.json):
+        print(f"wrote {path}")
+    return 1 if any(r.status == "fail" for r in results) else 0
 
 
 def _cmd_hang_plan(args) -> int:
@@ -356,6 +392,31 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     x.add_argument("--duration", type=_positive_float, required=True, help="s, one period of the series")
     x.add_argument("--seed", type=int, default=0, help="seed of the optimiser's starts (default 0)")
     x.set_defaults(func=_cmd_excite)
+    k = sub.add_parser("check", help="CI: is a generated folder what the arm file generates, and does it compute "
+                       "what the model does? exit 0 pass, 1 a check fails, 2 bad usage",
+                       description="Check a committed generated folder: stale (regenerated with its recorded options "
+                       "and compared file by file), numerics (compiled with CC/CFLAGS, every function against "
+                       "CasADi); --level full adds the closed loop C vs Python, the Cortex-M4F flash and stack, "
+                       "and the Structured Text through matiec. Exit 0 when all pass, 1 when one fails, 2 for "
+                       "bad usage or input.")
+    k.add_argument("arm_file", nargs="?", help="the arm description (TOML) or URDF the folder was generated from; "
+                   "default: the built-in puma3 arm")
+    k.add_argument("--hydro", help="hydrodynamics sidecar (TOML) of a URDF arm")
+    k.add_argument("--generated", required=True, metavar="DIR", help="the generated folder to check (C or ST)")
+    k.add_argument("--trajectory", help="with --level full: the path of the closed loop; " + trajectory_help)
+    k.add_argument("--level", choices=("quick", "full"), default="quick", help="quick (default): stale and "
+                   "numerics; full: also the closed loop, the M4F sizes and the Structured Text")
+    k.add_argument("--target", choices=("c", "st"), help="expect a folder of this target (default: as its header records)")
+    k.add_argument("--precision", choices=("double", "float"), help="expect this precision (default: as recorded)")
+    k.add_argument("--flash-budget", type=_positive_int, metavar="BYTES", help="with --level full: fail when the "
+                   "firmware file's flash on the Cortex-M4F exceeds it")
+    k.add_argument("--stack-budget", type=_positive_int, metavar="BYTES", help="with --level full: fail when a "
+                   "function's stack on the Cortex-M4F exceeds it")
+    k.add_argument("--require", action="append", choices=("st", "m4f"), default=[], help="fail instead of "
+                   "skipping when the tool of this check (matiec; the ARM cross compiler) is missing (repeatable)")
+    k.add_argument("--junit", metavar="FILE", help="write the results as JUnit XML")
+    k.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    k.set_defaults(func=_cmd_check)
     u = command("publish", "regenerate the docs' figures and tables (run, faults, report, bench)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
     u.set_defaults(func=_cmd_publish)

@@ -49,6 +49,18 @@ def _stack(su: Path, name: str) -> int:
     return max(flat, frames.get(name, 0) + flat)
 
 
+def _compile_m4f(source: Path, precision: str, obj: Path, math_flags: bool = True):
+    """arm-none-eabi-gcc -O2 with the strict flags, one section per function, -fstack-usage (OBJ.su
+    beside the object); returns the finished process (RuntimeError when it fails)."""
+    flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if precision == "float" else ())
+    proc = run(["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-ffunction-sections", "-fdata-sections", "-fstack-usage",
+                "-c", Path(source).resolve(), *(MATH_C_FLAGS if math_flags else ()), "-o", Path(obj).resolve()],
+               cwd=Path(obj).parent)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{Path(source).name} ({precision}) does not compile for the M4F:\n{proc.stderr}")
+    return proc
+
+
 def function_costs(setup: Setup, precision: str, tmp: Path) -> dict[str, dict]:
     """Each exported function generated and compiled on its own for the M4F."""
     costs = {}
@@ -59,15 +71,10 @@ def function_costs(setup: Setup, precision: str, tmp: Path) -> dict[str, dict]:
         files = render(setup, [e], precision)
         write(files, folder)
         obj = folder / "f.o"
-        flags = STRICT_C_FLAGS + (SINGLE_C_FLAGS if precision == "float" else ())
-        source = f"{name}_sim.c" if e.simulation_only else f"{name}.c"      # render puts the plant apart
-        compile_ = ["arm-none-eabi-gcc", *M4F, *flags, "-O2", "-ffunction-sections", "-fdata-sections",
-                    "-fstack-usage", "-c", source]
-        proc = run([*compile_, *MATH_C_FLAGS, "-o", obj], cwd=folder)
-        if proc.returncode != 0:
-            raise RuntimeError(f"{f.name()} ({precision}) does not compile for the M4F:\n{proc.stderr}")
+        source = folder / (f"{name}_sim.c" if e.simulation_only else f"{name}.c")    # render puts the plant apart
+        _compile_m4f(source, precision, obj)
         sec = _sections(obj)
-        run([*compile_, "-o", folder / "errno.o"], cwd=folder)          # the same without MATH_C_FLAGS
+        _compile_m4f(source, precision, folder / "errno.o", math_flags=False)       # the same without MATH_C_FLAGS
         with_errno = _sections(folder / "errno.o")
         undefined = sorted(set(re.findall(r"U (\S+)", run(["arm-none-eabi-nm", "-u", obj]).stdout)))
         costs[f.name()] = {
@@ -80,6 +87,20 @@ def function_costs(setup: Setup, precision: str, tmp: Path) -> dict[str, dict]:
             "undefined_symbols": undefined,
         }
     return costs
+
+
+def firmware_file_costs(folder: Path, name: str, precision: str, functions, tmp: Path) -> dict:
+    """The firmware file NAME.c of a generated folder compiled for the M4F as above: flash (.text +
+    .rodata) and RAM (.data + .bss) of the whole file (every function firmware may link), the stack
+    of each of ``functions`` (names) and the worst of them."""
+    require("arm-none-eabi-gcc", "arm-none-eabi-size")
+    tmp.mkdir(parents=True, exist_ok=True)
+    obj = tmp / "firmware.o"
+    _compile_m4f(Path(folder) / f"{name}.c", precision, obj)
+    sec = _sections(obj)
+    stacks = {f: _stack(tmp / "firmware.su", f) for f in functions}
+    return {"flash_bytes": sec.get("text", 0) + sec.get("rodata", 0), "ram_bytes": sec.get("data", 0) + sec.get("bss", 0),
+            "stack_bytes": max(stacks.values(), default=0), "stack_bytes_by_function": stacks}
 
 
 def firmware_run(setup: Setup, precision: str, vectors, tmp: Path) -> dict:

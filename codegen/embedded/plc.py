@@ -56,14 +56,19 @@ class PlcBuild:
 
 
 def compile_st(setup: Setup, folder: Path, precision: str = "double", exports=None,
-               matiec: Matiec | None = None) -> PlcBuild:
+               matiec: Matiec | None = None, c_dir: Path | None = None, st_dir: Path | None = None) -> PlcBuild:
     """Generate C and ST into ``folder`` (every export of the arm unless ``exports`` is given) and
-    compile the ST with iec2c."""
+    compile the ST with iec2c. ``c_dir``, ``st_dir``: a generated C or ST folder of the arm to use
+    instead of generating that one."""
     matiec = matiec or find_matiec()
     name, exports = setup.arm.name, tuple(exports or all_exports(setup))
-    c_dir, st_dir, iec_dir = folder / "c", folder / "st", folder / "iec"
-    write(render(setup, exports, precision), c_dir)
-    write(render_st(setup, exports, precision), st_dir)
+    iec_dir = folder / "iec"
+    if c_dir is None:
+        c_dir = folder / "c"
+        write(render(setup, exports, precision), c_dir)
+    if st_dir is None:
+        st_dir = folder / "st"
+        write(render_st(setup, exports, precision), st_dir)
     iec_dir.mkdir(parents=True, exist_ok=True)
     run_checked([matiec.iec2c, "-I", matiec.lib, "-T", iec_dir, st_dir / f"{name}.st"], f"iec2c on {name}.st")
     return PlcBuild(setup, exports, precision, c_dir, st_dir, iec_dir, matiec)
