@@ -56,6 +56,9 @@ def test_wheel_carries_templates_c_sources_and_default_arm(installed):
                    "codegen/description/arms/puma3.toml", "codegen/c_harness/library.c", "codegen/c_harness/loop.c",
                    "codegen/campaign/engine.py"):
         assert needed in names, f"the wheel lacks {needed}"
+    # the test-only third-party tools (matiec is GPL-3.0) stay out of what is distributed
+    carried = [n for n in names if "third_party" in n or "matiec" in n.lower() or n.endswith((".xsd", ".tar.gz"))]
+    assert not carried, f"the wheel carries test-only third-party files: {carried}"
 
 
 def test_installed_package_generates_from_any_folder(installed, tmp_path):

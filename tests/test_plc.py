@@ -26,7 +26,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*triangle inequality")
 TRIALS = 1000                  # random inputs per block
 LREAL_TOL = 0                  # LREAL blocks vs double C: bit for bit
 TANH_TOL = 1e-13               # the ST tanh helper vs C's tanh, relative to the output's scale
-SCHEMA = REPO.parent / "shared" / "tools" / "tc6_xml_v201.xsd"
+SCHEMA = REPO / "third_party" / "plcopen" / "tc6_xml_v201.xsd"
 ARMS = {"puma3": None, "cartesian4": prismatic_dict, "six": six_dof_dict,
         # every coefficient a runtime input p of the blocks (fluid, drive, density, controller)
         "cartesian4_p": lambda: {**prismatic_dict(), "parameters": {"runtime": ["fluid", "drive", "density",

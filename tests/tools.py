@@ -22,5 +22,5 @@ def require_matiec():
     try:
         return find_matiec()
     except ToolMissing as exc:
-        how = "build it with ../shared/tools/build-matiec.sh and set UW_MATIEC to the prefix it prints"
+        how = "build it with: export UW_MATIEC=$(bash third_party/matiec/build.sh)"
         pytest.skip(f"matiec: {exc}; {how}")

@@ -23,7 +23,8 @@ from ..tools import run_checked
 
 VELOCITY_PORTS = ("qd", "v0", "w0", "dw0", "a0")
 HOW_TO_GET = ("matiec (iec2c) not found: build it from the Beremiz project's matiec sources "
-              "(autoreconf -i && ./configure && make) and set UW_MATIEC to the folder holding iec2c and lib/")
+              "(autoreconf -i && ./configure && make; in a uwcodegen checkout: bash third_party/matiec/build.sh) "
+              "and set UW_MATIEC to the folder holding iec2c and lib/")
 
 
 @dataclass(frozen=True)
