@@ -51,6 +51,9 @@ TIERS = {
     "test_check.py::test_full_level_passes_on_the_built_in_arm": (SLOW, TOOLS),
     "test_check.py::test_an_m4f_budget_exceeded_fails_naming_it": (SLOW, TOOLS),
     "test_check.py::test_an_st_folder_is_compared_through_matiec": (SLOW, TOOLS),
+    "test_ci_templates.py": (SLOW,),
+    "test_ci_templates.py::test_the_templates_pin_this_version": (),
+    "test_ci_templates.py::test_the_readme_shows_the_ci_step": (),
     "test_closed_loop.py": (SLOW,),
     "test_embedded.py": (SLOW, TOOLS),
     "test_embedded.py::test_float_object_code_has_no_double": (TOOLS,),
@@ -134,7 +137,7 @@ ALONE = {
 }
 # a file's unit, the seconds of its tests not in ALONE (estimates from --durations of the full suite: only
 # the order of the units depends on them), else FILE_DEFAULT_S per test
-FILE_SECONDS = {"test_campaign.py": 250, "test_check.py": 150, "test_parameters.py": 200, "test_fmu.py": 120, "test_reliability.py": 120,
+FILE_SECONDS = {"test_campaign.py": 250, "test_check.py": 150, "test_ci_templates.py": 200, "test_parameters.py": 200, "test_fmu.py": 120, "test_reliability.py": 120,
                 "test_faults.py": 90, "test_closed_loop.py": 80, "test_campaign_inputs.py": 80, "test_export.py": 80,
                 "test_vehicle.py": 60, "test_identification.py": 60, "test_urdf.py": 60, "test_new_arm.py": 60,
                 "test_emitter_fuzz.py": 60, "test_package.py": 60, "test_rls.py": 50, "test_header.py": 40,

@@ -1,7 +1,6 @@
 """The package installs like any other: a wheel built from a clean copy of the checkout, installed
 into a fresh virtual environment, generates C and answers --version from an unrelated folder."""
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -10,21 +9,7 @@ import pytest
 
 import codegen
 
-from tools import REPO
-
-
-def _clean_copy(dest):
-    """What a fresh clone has: the files git tracks plus new ones it does not ignore."""
-    listed = subprocess.run(["git", "-C", str(REPO), "ls-files", "--cached", "--others", "--exclude-standard"],
-                            capture_output=True, text=True)
-    if listed.returncode != 0:
-        pytest.skip("not a git checkout")
-    for name in listed.stdout.splitlines():
-        src = REPO / name
-        if src.is_file():
-            (dest / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / name)
-    return dest
+from tools import REPO, clean_copy
 
 
 def _run(cmd, **kw):
@@ -37,7 +22,7 @@ def _run(cmd, **kw):
 def installed(tmp_path_factory):
     """(venv python, console script) of a fresh venv with the wheel installed."""
     root = tmp_path_factory.mktemp("wheel")
-    src = _clean_copy(root / "src")
+    src = clean_copy(root / "src")
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", src])
     wheel = next((root / "dist").glob("uwcodegen-*.whl"))
     venv = root / "venv"

@@ -40,8 +40,6 @@ from ..simulation.closed_loop import RUNS
 from ..simulation.harness import prepare_loop
 from .generate import generate
 
-LEVELS = ("quick", "full")
-REQUIRABLE = ("st", "m4f")          # checks skipped without their tool unless required
 SAMPLES = {"quick": 100, "full": 1000}     # seeded inputs per function
 ST_TRIALS = {"quick": 200, "full": 1000}   # random inputs per PLC block
 SEED = 0
@@ -110,6 +108,9 @@ def what_changed(s: Subject) -> list[tuple[str, str]]:
                               "uwcodegen older than this check wrote it)")]
     now = record(s.setup, s.target, s.precision)
     causes = []
+    if s.record["arm"] != now["arm"]:
+        causes.append(("another arm file", f"another arm file: the folder was generated from {s.record['arm']}, "
+                       f"check was given {now['arm']}"))
     if s.record["sha256"] != now["sha256"]:
         causes.append(("the arm file changed", f"the arm file changed: the folder was generated from {s.record['arm']} "
                        f"(sha256 {s.record['sha256'][:12]}...), {now['arm']} is now sha256 {now['sha256'][:12]}..."))
@@ -155,7 +156,8 @@ def check_stale(s: Subject, tmp: Path, progress: Progress) -> Result:
 
 
 def _library_sources(s: Subject, tmp: Path) -> list[Path]:
-    """The C files of the folder that generation writes (a user's own files beside them are left out)."""
+    """The C files of the folder that generation writes, as the fresh folder of ``check_stale`` lists
+    them (else every .c of the folder): a user's own files beside them are left out."""
     fresh = tmp / "fresh" / s.folder.name
     names = {p.name for p in fresh.glob("*.c")} if fresh.is_dir() else {p.name for p in s.folder.glob("*.c")}
     return sorted(s.folder / n for n in names if (s.folder / n).is_file())
