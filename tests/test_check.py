@@ -72,15 +72,16 @@ def test_stale_names_the_file_and_the_first_differing_line(tmp_path, folder):
 
 @pytest.mark.parametrize("key, value, says", [
     ("uwcodegen", "0.2.9", "uwcodegen version changed"), ("casadi", "3.6.0", "casadi version changed"),
-    ("sha256", "0" * 64, "the arm file changed")])
+    ("sha256", "0" * 64, "the arm file changed"), ("arm", "other_arm.toml", "another arm file")])
 def test_a_record_that_differs_says_what_changed(tmp_path, folder, key, value, says):
     header = folder / "puma3.h"
     rec = read_record(folder)[1]
     header.write_text(header.read_text().replace(f'"{key}": "{rec[key]}"', f'"{key}": "{value}"', 1))
-    s = subject(codegen.default_setup(), folder, [], None, None)
+    arm_args = [str(DEFAULT_ARM)] if key == "arm" else []      # without ARM, another arm's folder is refused
+    s = subject(codegen.default_setup(), folder, arm_args, None, None)
     result = check_stale(s, tmp_path, QUIET)
     assert result.status == "fail" and "puma3.h line 7 differs" in result.summary and says in result.summary
-    assert "regenerate with: python -m codegen generate --out" in result.todo
+    assert f"regenerate with: python -m codegen generate {' '.join(arm_args + [''])}--out" in result.todo
     if key in ("uwcodegen", "casadi"):
         assert f"pip install uwcodegen=={rec['uwcodegen'] if key != 'uwcodegen' else value}" in result.todo
 
