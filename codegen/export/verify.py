@@ -32,10 +32,17 @@ REAL = {"double": ctypes.c_double, "float": ctypes.c_float}
 NUMPY_REAL = {"double": np.float64, "float": np.float32}
 
 
+# check's optimisation level where CFLAGS is not set: the values do not depend on it (x86-64: SSE2
+# arithmetic at every level; the emitted C has one operation per statement, so nothing contracts to an
+# FMA under -std=c99), only the compile time does: a 7-joint arm's 3 MB simulation file takes 20 s of CPU
+# at -O0 and 234 s at -O1 (docs/ci.md). The project's own tests compile at -O2.
+CHECK_OPT = "-O0"
+
+
 def default_flags(precision: str) -> list[str]:
-    """The project's strict flags (and the single-precision warnings in float), -O2 and the
-    recommended math flag: what the header documents."""
-    return [*STRICT_C_FLAGS, *(SINGLE_C_FLAGS if precision == "float" else ()), "-O2", *MATH_C_FLAGS]
+    """The project's strict flags (and the single-precision warnings in float), CHECK_OPT and the
+    recommended math flag."""
+    return [*STRICT_C_FLAGS, *(SINGLE_C_FLAGS if precision == "float" else ()), CHECK_OPT, *MATH_C_FLAGS]
 
 
 def user_compiler(precision: str) -> tuple[list[str], list[str]]:
