@@ -43,6 +43,10 @@ from .generate import generate
 SAMPLES = {"quick": 100, "full": 1000}     # seeded inputs per function
 ST_TRIALS = {"quick": 200, "full": 1000}   # random inputs per PLC block
 SEED = 0
+# CMake build type of the loop's harness: none, so the compiler's default level (-O0) or CFLAGS, as the
+# numerics build (export.verify.CHECK_OPT): the loop's values do not depend on it, its build time does
+# (Release's -O3 on a 7-joint arm's 4 MB of generated C: tens of minutes of CPU)
+LOOP_BUILD_TYPE = ""
 PASS, FAIL, SKIP = "pass", "fail", "skip"
 COMPILER_LINES = 12                 # lines of the compiler's output a failure shows
 
@@ -213,7 +217,8 @@ def check_loop(s: Subject, trajectory, tmp: Path, progress: Progress) -> Result:
     if s.precision != "double":
         return Result("loop", SKIP, "a float folder", "C and Python are compared bit for bit in double; the float "
                       "loop's accuracy against double is the project's test (tests/test_embedded.py)")
-    loop = prepare_loop(s.setup, tmp / "loop", progress, trajectory=trajectory, model=s.folder)
+    loop = prepare_loop(s.setup, tmp / "loop", progress, trajectory=trajectory, model=s.folder,
+                        build_type=LOOP_BUILD_TYPE)
     c_logs, py_logs = run_both(loop, RUNS, progress)
     n, dt = s.setup.arm.n, s.setup.controller.control_period
     differ = {}

@@ -72,10 +72,10 @@ class Loop:
 
 
 def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precision: str = "double",
-                 trajectory=None, model: Path | None = None) -> Loop:
+                 trajectory=None, model: Path | None = None, build_type: str = "Release") -> Loop:
     """``trajectory``: a trajectory file (simulation.trajectory.load_trajectory); default: the paper's path.
     ``model``: a generated C folder of the arm to build the harness against (default: generate one in
-    ``folder``)."""
+    ``folder``); ``build_type``: CMake's (build_harness)."""
     progress("reference trajectory" + (f" from {trajectory}" if trajectory else " (the paper's path, by IK)"))
     ref = reference(setup, trajectory)
     folder = Path(folder)
@@ -88,7 +88,7 @@ def prepare_loop(setup: Setup, folder: Path, progress: Progress = QUIET, precisi
         write(render(setup, exports, precision), model)
     folder.mkdir(parents=True, exist_ok=True)
     progress("building the C harness (CMake)")
-    exe = build_harness(model, name, (folder / f"build_{precision}").resolve())
+    exe = build_harness(model, name, (folder / f"build_{precision}").resolve(), build_type=build_type)
     ref_csv = folder / "reference.csv"
     write_reference(ref_csv, setup.arm, ref)
     ref = read_reference(ref_csv)
