@@ -114,7 +114,7 @@ TIERS = {
 # run, to order the units); a key is "file::test" or "file::test[params]", as in TIERS
 ALONE = {
     "test_embedded.py::test_report_static_analysis": 330,
-    "test_check.py::test_full_level_passes_on_the_built_in_arm": 140,
+    "test_check.py::test_full_level_passes_on_the_built_in_arm": 60,
     "test_embedded.py::test_report_function_costs": 180,
     "test_embedded.py::test_report_firmware": 40,
     "test_embedded.py::test_report_plc": 40,

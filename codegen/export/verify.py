@@ -35,7 +35,7 @@ NUMPY_REAL = {"double": np.float64, "float": np.float32}
 # check's optimisation level where CFLAGS is not set: the values do not depend on it (x86-64: SSE2
 # arithmetic at every level; the emitted C has one operation per statement, so nothing contracts to an
 # FMA under -std=c99), only the compile time does: a 7-joint arm's 3 MB simulation file takes 20 s of CPU
-# at -O0 and 234 s at -O1 (docs/ci.md). The project's own tests compile at -O2.
+# at -O0, 234 s at -O1, 572 s at -O2 (docs/ci.md). The project's own tests compile at -O2.
 CHECK_OPT = "-O0"
 
 
