@@ -1,7 +1,6 @@
 """The package installs like any other: a wheel built from a clean copy of the checkout, installed
 into a fresh virtual environment, generates C and answers --version from an unrelated folder."""
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -10,21 +9,7 @@ import pytest
 
 import codegen
 
-from tools import REPO
-
-
-def _clean_copy(dest):
-    """What a fresh clone has: the files git tracks plus new ones it does not ignore."""
-    listed = subprocess.run(["git", "-C", str(REPO), "ls-files", "--cached", "--others", "--exclude-standard"],
-                            capture_output=True, text=True)
-    if listed.returncode != 0:
-        pytest.skip("not a git checkout")
-    for name in listed.stdout.splitlines():
-        src = REPO / name
-        if src.is_file():
-            (dest / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / name)
-    return dest
+from tools import REPO, clean_copy
 
 
 def _run(cmd, **kw):
@@ -37,7 +22,7 @@ def _run(cmd, **kw):
 def installed(tmp_path_factory):
     """(venv python, console script) of a fresh venv with the wheel installed."""
     root = tmp_path_factory.mktemp("wheel")
-    src = _clean_copy(root / "src")
+    src = clean_copy(root / "src")
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", root / "dist", src])
     wheel = next((root / "dist").glob("uwcodegen-*.whl"))
     venv = root / "venv"
@@ -56,6 +41,9 @@ def test_wheel_carries_templates_c_sources_and_default_arm(installed):
                    "codegen/description/arms/puma3.toml", "codegen/c_harness/library.c", "codegen/c_harness/loop.c",
                    "codegen/campaign/engine.py"):
         assert needed in names, f"the wheel lacks {needed}"
+    # the test-only third-party tools (matiec is GPL-3.0) stay out of what is distributed
+    carried = [n for n in names if "third_party" in n or "matiec" in n.lower() or n.endswith((".xsd", ".tar.gz"))]
+    assert not carried, f"the wheel carries test-only third-party files: {carried}"
 
 
 def test_installed_package_generates_from_any_folder(installed, tmp_path):
