@@ -10,6 +10,7 @@ import shutil
 import pytest
 
 import codegen
+from codegen import build
 from codegen.commands.check import check_loop, check_m4f, check_stale, subject
 from codegen.commands.cli import main
 from codegen.export.record import FIELDS, MARK, read_record, record
@@ -199,8 +200,9 @@ def test_a_float_folder_passes_within_the_ulp_bound(capsys, tmp_path):
 
 @pytest.fixture
 def differing_harness(tmp_path, monkeypatch):
-    """build_harness builds a copy of c_harness/ whose loop nudges the first voltage by 1e-12 relative
-    each period: it runs, and its log departs from the Python reference."""
+    """The harness builds (codegen.build's and CMake's build_harness) use a copy of c_harness/ whose loop
+    nudges the first voltage by 1e-12 relative each period: it runs, and its log departs from the Python
+    reference."""
     copy = shutil.copytree(C_HARNESS, tmp_path / "harness")
     loop = copy / "loop.c"
     text = loop.read_text()
@@ -208,6 +210,7 @@ def differing_harness(tmp_path, monkeypatch):
     assert anchor in text
     loop.write_text(text.replace(anchor, anchor + "    u[0] = u[0] * (real_t)(1.0 + 1e-12);\n", 1))
     monkeypatch.setattr(harness, "build_harness", functools.partial(harness.build_harness, harness=copy))
+    monkeypatch.setattr(build, "C_HARNESS", copy)
 
 
 def test_run_exits_1_when_c_and_python_differ(capsys, tmp_path, differing_harness):
