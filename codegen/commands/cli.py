@@ -22,6 +22,7 @@ from ..embedded import REPORT_STAGES
 from ..export.ir import UnsupportedOperation
 from ..extras import require_all
 from ..paths import DEFAULT_ARM, ToolMissing, UsageError
+from ..progress import Progress
 
 DESCRIPTION = ("Generate the underwater inverse dynamics and the per-drive observer and correction "
                "laws of a manipulator as dependency-free C, and check them in closed loop.")
@@ -94,8 +95,10 @@ def _cmd_run(args) -> int:
         setup = load_setup(Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro)
         if setup.vehicle is None:
             raise UsageError(f"--joint-log: {setup.arm.source} has no [vehicle] section")
-        main_response(setup, Path(args.joint_log), _out_dir(args.out))
+        main_response(setup, Path(args.joint_log), _out_dir(args.out), imu=args.imu, start=args.start)
         return 0
+    if args.imu or args.start != "trim":
+        raise UsageError("--imu and --start go with --joint-log (the replay of a recorded joint motion)")
     if (args.replay is None) != (args.index is None):
         raise UsageError("--replay and --index go together: --replay OUT/campaign.parquet --index RUN")
     if args.replay is not None and args.trajectory:
@@ -114,10 +117,45 @@ def _cmd_run(args) -> int:
         main_hang(setup, _out_dir(args.out), args.trajectory, passive=args.passive)
         return 0
     summary = main_job(setup, _out_dir(args.out), trajectory=args.trajectory)
-    different = [k for k, v in summary["runs"].items() if not v["bit_identical"]]
+    different = {k: v["first_difference"] for k, v in summary["runs"].items() if not v["bit_identical"]}
     if different:
-        print(f"warning: C and Python differ in {', '.join(different)}", file=sys.stderr)
+        first = next(iter(different.values()))
+        print(f"error: C and Python differ in {', '.join(different)} (first: t = {first['t_s']:g} s, column "
+              f"{first['column']}, by {first['difference']:.3g}): the C harness or the generated C does not compute "
+              "what the Python reference does; the logs are in --out", file=sys.stderr)
+        return 1
     return 0
+
+
+def _report_path(path: str | None, option: str) -> None:
+    if path and Path(path).is_dir():
+        raise UsageError(f"{option} {path}: is a folder; give the report file's path (e.g. {Path(path) / 'check.xml'})")
+
+
+def _cmd_check(args) -> int:
+    from ..simulation.derived import check_limits
+    from ..simulation.trajectory import reference
+    from .check import run_checks, subject
+    from .check_report import print_table, write_reports
+    _report_path(args.junit, "--junit")
+    _report_path(args.json, "--json")
+    budgets = {"flash_bytes": args.flash_budget, "stack_bytes": args.stack_budget}
+    setup = load(args.arm_file, args.hydro)        # as generate loads it: the settings the folder was made with
+    s = subject(setup, Path(args.generated), _arm_args(args), args.target, args.precision)
+    full_c = args.level == "full" and s.target == "c"
+    for given, option in ((args.trajectory, "--trajectory"), (args.flash_budget, "--flash-budget"),
+                          (args.stack_budget, "--stack-budget"), ("m4f" in args.require, "--require m4f")):
+        if given and not full_c:
+            raise UsageError(f"{option}: goes with --level full on a C folder (the loop and m4f checks)")
+    if "st" in args.require and not (full_c or s.target == "st"):
+        raise UsageError("--require st: the st check runs with --level full (or on a Structured Text folder)")
+    if full_c and s.precision == "double":            # a path the loop cannot follow fails before minutes of builds
+        check_limits(setup, reference(setup, args.trajectory), str(args.trajectory or "the paper's path"))
+    results = run_checks(s, args.level, args.trajectory, set(args.require), budgets, Progress())
+    print_table(results)
+    for path in write_reports(results, setup.arm.name, str(s.folder), args.level, args.junit, args.json):
+        print(f"wrote {path}")
+    return 1 if any(r.status == "fail" for r in results) else 0
 
 
 def _cmd_hang_plan(args) -> int:
@@ -141,10 +179,12 @@ def _cmd_faults(args) -> int:
     cases = tuple(c for c in FAULT_CASES if not args.only or c.name == args.only)
     out = _out_dir(args.out)
     setup = load(args.arm_file, args.hydro, args.trajectory, limits=True)
-    summary = run_faults(setup, out, cases, trajectory=args.trajectory)
-    bad = [k for k, v in summary["cases"].items() if not (v["within_bound"] and v["voltages_finite"])]
-    print(f"wrote {out}/faults.json" + (f"; out of bound: {', '.join(bad)}" if bad else ""))
-    return 1 if bad else 0
+    summary = run_faults(setup, out, cases, trajectory=args.trajectory, nominal_mm=args.nominal_mm)
+    print(f"wrote {out}/faults.json")
+    if summary["failed"]:
+        print(f"failed (out of bound, a non-finite voltage or C != Python): {', '.join(summary['failed'])}",
+              file=sys.stderr)
+    return 1 if summary["failed"] else 0
 
 
 def _arm_args(args) -> list[str]:
@@ -233,6 +273,14 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_identify_rig(args) -> int:
+    from .identify_rig import run_identify_rig
+    setup = load_setup(Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro)
+    run_identify_rig(setup, Path(args.arm_file) if args.arm_file else DEFAULT_ARM, args.hydro, args.trials,
+                     args.trial, _out_dir(args.out))
+    return 0
+
+
 def _cmd_excite(args) -> int:
     from .identify import run_excite
     setup = load(args.arm_file, args.hydro)
@@ -287,7 +335,12 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
                    "holding station, against the fixed base (Python loop): OUT/hang_summary.json, hang.png")
     r.add_argument("--passive", action="store_true", help="with --vehicle: also the runs with the thrusters off")
     r.add_argument("--joint-log", metavar="CSV", help="the passive vehicle's response to a recorded "
-                   "joint motion (header t,q0,...; s, rad | m) -> OUT/vehicle_response.csv (pose, gyro, accelerometer)")
+                   "joint motion -> OUT/vehicle_response.csv (pose, gyro, accelerometer): the columns the arm file's "
+                   "[log] table maps, or without one a CSV with the header t,q0,... (s, rad | m)")
+    r.add_argument("--imu", metavar="CSV", help="with --joint-log: the trial's IMU file ([log.imu] maps it); "
+                   "--start recorded starts from its attitude and rates")
+    r.add_argument("--start", choices=("trim", "recorded"), default="trim", help="with --joint-log: start at rest "
+                   "at the model's trim (default) or at the attitude and rates the IMU recorded at the log's start")
     r.set_defaults(func=_cmd_run)
     h = command("hang-plan", "re-time a trajectory so that the vehicle's thrusters can hold station against the arm",
                 None, "re-timed trajectory file (default: results/STEM_hang.toml); OUT.csv next to it: wrench, thrusts")
@@ -301,6 +354,10 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     f.add_argument("--results", dest="out", help=argparse.SUPPRESS)
     f.add_argument("--only", help="run one fault case by name: " + ", ".join(c.name for c in FAULT_CASES))
     f.add_argument("--trajectory", help=trajectory_help)
+    f.add_argument("--nominal-mm", type=_positive_float, help="the arm's fault-free max gripper error you "
+                   "expect (mm, e.g. from an accepted run): the bounds scale with it and the fault-free case is "
+                   "judged too (default: the built-in arm's 1.171 mm on the built-in arm and the paper's path; "
+                   "elsewhere the bounds scale with the measured one). Exit 1 when a case fails")
     f.set_defaults(func=_cmd_faults)
     b = command("bench", "per-call times, op counts, peers, closed-loop speed, scaling", "results",
                 "output folder for bench.json and scaling.png (default: results)")
@@ -339,6 +396,8 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     t.add_argument("--quantile", type=_quantile, default=0.95, help="objective: this quantile of the draws' max "
                    "gripper error (default 0.95; 1: the worst)")
     t.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    t.add_argument("--no-prune", action="store_true", help="run every trial's draws to the end (default: Optuna's "
+                   "MedianPruner stops a trial whose first draws are already worse than the median)")
     t.add_argument("--workers", type=_positive_int, help="worker processes of the local Dask cluster")
     t.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
     t.set_defaults(func=_cmd_tune)
@@ -350,12 +409,46 @@ def parser(prog: str | None = None) -> argparse.ArgumentParser:
     i.add_argument("--window", metavar="T0:T1", help="fit window, s (default: the first 70 %% of the log)")
     i.add_argument("--holdout", metavar="T0:T1", help="held-out window, s (default: the log outside the fit window)")
     i.set_defaults(func=_cmd_identify)
+    ir = command("identify-rig", "fit the vehicle's restoring terms, rotational damping, added inertia and clock "
+                 "offset to recorded pool trials (the arm moving, the vehicle floating)", "results/rig",
+                 "output folder (default: results/rig): NAME_identified.hydro.toml, rig_identification.json, "
+                 "rig_identification.png")
+    ir.add_argument("--trials", required=True, metavar="FILE", help="trials file: [[trial]] tables of name, "
+                    "joint_states, imu, mocap (paths relative to it) and start_time (s; absent: a baseline)")
+    ir.add_argument("--trial", action="append", metavar="NAME", help="fit only these trials (repeatable; "
+                    "default: every trial of the file)")
+    ir.set_defaults(func=_cmd_identify_rig)
     x = command("excite", "an excitation trajectory for identification: a Fourier series per joint with the "
-                "regressor's condition number minimised within the joint limits", None,
+                "identified coefficients' variances minimised within the joint limits", None,
                 "trajectory file to write (default: results/NAME_excitation.toml)")
     x.add_argument("--duration", type=_positive_float, required=True, help="s, one period of the series")
     x.add_argument("--seed", type=int, default=0, help="seed of the optimiser's starts (default 0)")
     x.set_defaults(func=_cmd_excite)
+    k = sub.add_parser("check", help="CI: is a generated folder what the arm file generates, and does it compute "
+                       "what the model does? exit 0 pass, 1 a check fails, 2 bad usage",
+                       description="Check a committed generated folder: stale (regenerated with its recorded options "
+                       "and compared file by file), numerics (compiled with CC/CFLAGS, every function against "
+                       "CasADi); --level full adds the closed loop C vs Python, the Cortex-M4F flash and stack, "
+                       "and the Structured Text through matiec. Exit 0 when all pass, 1 when one fails, 2 for "
+                       "bad usage or input.")
+    k.add_argument("arm_file", nargs="?", help="the arm description (TOML) or URDF the folder was generated from; "
+                   "default: the built-in puma3 arm")
+    k.add_argument("--hydro", help="hydrodynamics sidecar (TOML) of a URDF arm")
+    k.add_argument("--generated", required=True, metavar="DIR", help="the generated folder to check (C or ST)")
+    k.add_argument("--trajectory", help="with --level full: the path of the closed loop; " + trajectory_help)
+    k.add_argument("--level", choices=("quick", "full"), default="quick", help="quick (default): stale and "
+                   "numerics; full: also the closed loop, the M4F sizes and the Structured Text")
+    k.add_argument("--target", choices=("c", "st"), help="expect a folder of this target (default: as its header records)")
+    k.add_argument("--precision", choices=("double", "float"), help="expect this precision (default: as recorded)")
+    k.add_argument("--flash-budget", type=_positive_int, metavar="BYTES", help="with --level full: fail when the "
+                   "firmware file's flash on the Cortex-M4F exceeds it")
+    k.add_argument("--stack-budget", type=_positive_int, metavar="BYTES", help="with --level full: fail when a "
+                   "function's stack on the Cortex-M4F exceeds it")
+    k.add_argument("--require", action="append", choices=("st", "m4f"), default=[], help="fail instead of "
+                   "skipping when the tool of this check (matiec; the ARM cross compiler) is missing (repeatable)")
+    k.add_argument("--junit", metavar="FILE", help="write the results as JUnit XML")
+    k.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    k.set_defaults(func=_cmd_check)
     u = command("publish", "regenerate the docs' figures and tables (run, faults, report, bench)",
                 "docs/figures", "tracked folder for the JSON summaries and PNGs (default: docs/figures)")
     u.set_defaults(func=_cmd_publish)

@@ -391,7 +391,8 @@ def load_urdf(path, hydro=None) -> Setup:
     top.errors.extend(_check_numbers(robot, str(path), *_used(robot, moving, base), f"'{base}' -> '{tip}'"))
     top.check()                                 # nothing is computed from a chain with bad numbers
     link_tables = top.table("link", {})
-    tool_tip, controller, scenario, runtime, controller_runtime, vehicle = read_settings_keys(top, len(moving), fluid)
+    tool_tip, controller, scenario, runtime, controller_runtime, vehicle, log = read_settings_keys(
+        top, len(moving), fluid, tuple(j.name for j in moving))
     top.done()
     try:
         reduced = _reduce(robot, moving, base, tip, lock_values, source, _resolver(path))
@@ -432,7 +433,7 @@ def load_urdf(path, hydro=None) -> Setup:
     arm = Arm(name, tuple(links), shared.gravity, shared.slices, tool, fluid, str(path), digest, shared.drag_method,
               runtime)
     setup = Setup(arm, replace(controller, runtime=controller_runtime), scenario, limits=limits_of(limits),
-                  vehicle=vehicle)
+                  vehicle=vehicle, log=log)
     return replace(setup, derived=derived, link_names=tuple(joint.child for joint, _, _ in reduced))
 
 
