@@ -243,7 +243,7 @@ def zoo_variants(figures: Path) -> str:
         ok = sum(all(r["criteria"].values()) for r in data["labels"][label].values() if "criteria" in r)
         what = "; ".join([f"trajectories of seed suffix `{how['seed']}`"] * bool(how["seed"])
                          + [line for line in how["sidecar"].splitlines() if "=" in line]
-                         + [f"ZETA_MIN = {how['zeta_min']:g}"] * (how.get("zeta_min") is not None))
+                         + [f"ZETA_MIN = {how.get('zeta_min') or 0:g}"] * (how.get("zeta_min") is not None))
         rows.append((label, what, f"{ok} / {len(data['labels'][label])}",
                      f"{max(x['sacd_observer'] / x['sacd'] for x in m):.2f}",
                      f"{max(x['extended_observer'] / x['sacd'] for x in m):.2f}",
