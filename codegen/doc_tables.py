@@ -341,11 +341,9 @@ def documents(root: Path) -> list[Path]:
 def render(root: Path, figures: Path | None = None) -> list[Path]:
     """Re-render the tables of every document under ``root``; returns the files that changed."""
     figures = figures or root / "docs" / "figures"
-    changed = []
-    for path in documents(root):
-        old = path.read_text()
-        new = render_text(old, figures)
-        if new != old:
-            path.write_text(new)
-            changed.append(path)
+    texts = {path: path.read_text() for path in documents(root)}
+    rendered = {path: render_text(text, figures) for path, text in texts.items()}   # all, before writing any
+    changed = [path for path in texts if rendered[path] != texts[path]]
+    for path in changed:
+        path.write_text(rendered[path])
     return changed

@@ -65,3 +65,24 @@ def test_publish_re_renders_only_a_checkouts_docs(tmp_path):
     assert docs_root(tmp_path / "figures") is None
     (tmp_path / "docs").mkdir()
     assert docs_root(tmp_path / "docs" / "figures") is None, "no README beside docs/: not a checkout"
+
+
+def test_publish_without_matiec_exits_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    """The PLC figures are tracked: publish refuses before any work rather than drop them."""
+    from codegen.commands.cli import main
+    monkeypatch.delenv("UW_MATIEC", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path / "no-tools"))
+    assert main(["publish", "--out", str(tmp_path / "figures")]) == 2
+    assert "publish writes the PLC figures too: matiec (iec2c) not found" in capsys.readouterr().err
+    assert not (tmp_path / "figures").exists()
+
+
+def test_render_writes_no_document_when_a_table_fails(tmp_path):
+    """A table that cannot be made leaves every document as it was (no half-rendered docs)."""
+    (tmp_path / "docs" / "figures").mkdir(parents=True)
+    readme = "<!-- table:results -->\n<!-- /table -->\n"
+    (tmp_path / "README.md").write_text(readme)
+    (tmp_path / "docs" / "a.md").write_text(readme)
+    with pytest.raises(FileNotFoundError):
+        doc_tables.render(tmp_path)
+    assert (tmp_path / "README.md").read_text() == readme and (tmp_path / "docs" / "a.md").read_text() == readme

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from ..description.settings import Setup
 from ..doc_tables import render
+from ..embedded.plc import find_matiec
+from ..paths import ToolMissing
 from ..progress import Progress
 from .bench import run_bench
 from .faults import run_faults
@@ -25,6 +27,10 @@ PUBLISHED = ("summary.json", "figure1.png", "faults.json", "embedded.json", "ben
 
 def publish(setup: Setup, out: Path, progress: Progress | None = None) -> list[Path]:
     progress = progress or Progress()
+    try:        # the PLC figures are tracked: without matiec they would be dropped, not kept
+        find_matiec()
+    except ToolMissing as exc:
+        raise ToolMissing(f"publish writes the PLC figures too: {exc}") from None
     with tempfile.TemporaryDirectory() as t:
         work = Path(t)
         progress("main job")
