@@ -86,3 +86,22 @@ def test_render_writes_no_document_when_a_table_fails(tmp_path):
     with pytest.raises(FileNotFoundError):
         doc_tables.render(tmp_path)
     assert (tmp_path / "README.md").read_text() == readme and (tmp_path / "docs" / "a.md").read_text() == readme
+
+
+FIGURE_PATH = re.compile(r"figures/([A-Za-z0-9_./{},-]+\.(?:json|png))")
+
+
+def _expand(path: str) -> list[str]:
+    """``a_{b,c}.json`` -> [a_b.json, a_c.json]."""
+    m = re.search(r"\{([^{}]*)\}", path)
+    return [path] if m is None else [q for alt in m.group(1).split(",")
+                                     for q in _expand(path[:m.start()] + alt + path[m.end():])]
+
+
+def test_every_figure_file_the_docs_cite_is_committed():
+    """A figure file named in the docs (docs/figures/...) exists in the checkout: a measurement cited
+    from a file nobody can open is no measurement (docs/figures/build/ was once ignored by git)."""
+    missing = sorted({f"{p.relative_to(ROOT)}: figures/{name}" for p in doc_tables.documents(ROOT)
+                      for m in FIGURE_PATH.finditer(p.read_text()) for name in _expand(m.group(1))
+                      if not (FIGURES / name).is_file()})
+    assert not missing, f"cited but not in docs/figures: {missing}"
