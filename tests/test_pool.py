@@ -242,8 +242,7 @@ def _joint_file(tmp_path, edit) -> Path:
 BAD_LOGS = {
     "missing column": (lambda l: [l[0].replace("axis_c_pos", "axis_x_pos")] + l[1:], "axis_c_pos"),
     "time goes backwards": (lambda l: l[:10] + [l[12], l[11]] + l[13:], "goes backwards"),
-    "time repeats with other values": (lambda l: l[:501] + [l[500].split(",")[0] + "," + l[501].split(",", 1)[1]]
-                                       + l[502:], "repeats with other values"),
+    "time repeats": (lambda l: l[:10] + [l[10], l[10]] + l[12:], "repeats"),
     "too short": (lambda l: l[:4], "at least"),
     "not a number": (lambda l: l[:5] + [l[5].replace(l[5].split(",")[2], "abc", 1)] + l[6:], "not a number"),
 }
@@ -256,17 +255,6 @@ def test_bad_joint_log_is_refused_by_name(tmp_path, case, capsys):
     assert main(["run", str(URDF), "--hydro", str(FITTED), "--joint-log", str(_joint_file(tmp_path, edit)),
                  "--out", str(out)]) == 2
     assert words in capsys.readouterr().err and not out.exists()
-
-
-def test_a_row_logged_twice_is_dropped(tmp_path):
-    """A logger that wrote a sample twice (every column equal) is read as if it had written it once."""
-    lines = (POOL / "data" / f"{TRIAL}_joint_states.csv").read_text().splitlines()
-    twice = _joint_file(tmp_path, lambda l: lines[:50] + [lines[49]] * 2 + lines[50:])
-    once = tmp_path / "once.csv"
-    once.write_text("\n".join(lines) + "\n")
-    log = load_setup(URDF, FITTED).log
-    a, b = read_joint_log(twice, 5, log), read_joint_log(once, 5, log)
-    assert np.array_equal(a.t, b.t) and np.array_equal(a.q, b.q), "a repeated row changed the joint log read"
 
 
 def _sidecar(tmp_path, old, new) -> Path:

@@ -208,20 +208,12 @@ def _number(row, k) -> bool:
         return False
 
 
-def _without_repeated_rows(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The columns without rows that repeat the row before them in every column read (a logger that
-    wrote a sample twice): they carry nothing. Rows of equal time and other values stay (refused)."""
-    table = np.column_stack(list(cols.values()))
-    keep = np.concatenate([[True], np.any(table[1:] != table[:-1], axis=1)])
-    return cols if keep.all() else {c: v[keep] for c, v in cols.items()}
-
-
 def _increasing(path, t: np.ndarray, column: str) -> None:
     dt = np.diff(t)
     if not np.all(dt > 0):
         k = int(np.argmax(dt <= 0))
-        how = "repeats with other values" if dt[k] == 0 else "goes backwards"
-        raise UsageError(f"{path}: column '{column}': time {how} at sample {k + 2} ({t[k]:.9g} s, then {t[k + 1]:.9g} s): "
+        how = "repeats" if dt[k] == 0 else "goes backwards"
+        raise UsageError(f"{path}: column '{column}': time {how} at row {k + 3} ({t[k]:.9g} s, then {t[k + 1]:.9g} s): "
                          "drop the repeated samples or sort the rows")
 
 
@@ -230,13 +222,13 @@ def read_joint_log(path, n: int, log: LogMap | None) -> JointLog:
     path = Path(path)
     if log is None:
         names = ["t"] + [f"q{i}" for i in range(n)]
-        cols = _without_repeated_rows(read_table(
-            path, {c: "the joint log's header t,q0,...,q{n-1} (no [log] table in the arm file)" for c in names}, "joint log"))
+        cols = read_table(path, {c: "the joint log's header t,q0,...,q{n-1} (no [log] table in the arm file)"
+                                 for c in names}, "joint log")
         t, q = cols["t"], np.column_stack([cols[f"q{i}"] for i in range(n)])
         column, offset = "t", 0.0
     else:
         wanted = {log.time: "log.time"} | {j.column: f"log.joint[{k}].column" for k, j in enumerate(log.joints)}
-        cols = _without_repeated_rows(read_table(path, wanted, "joint-states file"))
+        cols = read_table(path, wanted, "joint-states file")
         t = cols[log.time]
         q = np.column_stack([j.sign * (cols[j.column] - j.offset) for j in log.joints])
         column, offset = log.time, log.time_offset
@@ -255,7 +247,7 @@ def read_attitude(path, columns: AttitudeColumns, what: str) -> AttitudeLog:
         wanted |= {columns.roll: f"{field}.roll", columns.pitch: f"{field}.pitch"}
     if columns.z:
         wanted |= {columns.z: f"{field}.z"}
-    cols = _without_repeated_rows(read_table(path, wanted, f"{what} file"))
+    cols = read_table(path, wanted, f"{what} file")
     t = cols[columns.time]
     _increasing(path, t, columns.time)
     if columns.quaternion:
