@@ -107,7 +107,7 @@ def main() -> None:
         result[f"workers_{workers}"] = timing = json.loads((folder / "timing.json").read_text())
         timing["runs_per_s_per_core"] = timing["runs_per_s"] / min(workers, os.cpu_count() or 1)
         print(f"{workers} worker(s): {timing['runs_per_s']:.2f} runs/s", flush=True)
-    setup = spec_setup(setup, spec.params)
+    setup = spec_setup(setup, spec.params, spec.jitter_step)
     loop = prepare_loop(setup, out / "bare", trajectory=trajectory)
     result["bare_library"] = bare_library(loop, spec, rows, setup)
     exe_rows = rows[:args.exe_runs]

@@ -1,7 +1,7 @@
 /* Per control period k (t_k = k Ts, one reference row each): sample the plant (measure), apply the
  * sensor faults, run controller_step, log the row, then advance the plant plant_substeps integrator
  * steps with the voltage held (plant_step_unloaded while the payload is 0) (after the late part of the previous
- * command under jitter); with a P* table, controller_law with the row's P* instead of controller_step; k_v and M_fr
+ * command under jitter, or with the period's mean voltage under jitter_mean); with a P* table, controller_law with the row's P* instead of controller_step; k_v and M_fr
  * are scaled from the first period with t_k >= friction_step_time. codegen/simulation/closed_loop.py
  * does the same with the same CasADi functions, in the same order. */
 #include "loop.h"
@@ -88,7 +88,7 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
   real_t row_r[REFERENCE_COLS], mode[3];
   real_t x[3 * N], x_next[3 * N], q[N], x2[N], cur[N], u[N], state[MODEL_STATE_SIZE], state_next[MODEL_STATE_SIZE];
   real_t p_star[N], p_hat[N], p[3], scale, dt, step_dt, late, payload, u_limit;
-  real_t q_true[N], x2_true[N], cur_true[N], u_prev[N], held_q[N], held_x2[N], held_cur[N];
+  real_t q_true[N], x2_true[N], cur_true[N], u_prev[N], u_step[N], held_q[N], held_x2[N], held_cur[N];
   real_t p_ctrl[SCENARIO_P_CAP], p_plant[SCENARIO_PLANT_P_CAP];
   int have_prev = 0, s, i, rc;
   rng_t rng;
@@ -177,14 +177,21 @@ int loop_run(const scenario_t *sc, const double *table, const double *p_table, l
     }
     payload = (real_t)(sc->payload_mass > 0 && t >= sc->payload_time ? sc->payload_mass : 0.0);
     step_dt = dt;
+    memcpy(u_step, u, sizeof u);
     if (sc->jitter > 0) {
       late = (real_t)(sc->jitter * rng_uniform(&rng) * sc->control_period);
-      advance(x, have_prev ? u_prev : u, &scale, &late, &payload, p_plant, x_next);
-      memcpy(x, x_next, sizeof x);
-      step_dt = (real_t)(((real_t)sc->control_period - late) / (real_t)sc->plant_substeps);
+      if (sc->jitter_mean > 0) {
+        /* one step: the period's mean voltage (late s of the previous command, the rest of the new) */
+        const real_t ts = (real_t)sc->control_period;
+        for (i = 0; i < N; i++) u_step[i] = (late * (have_prev ? u_prev[i] : u[i]) + (ts - late) * u[i]) / ts;
+      } else {
+        advance(x, have_prev ? u_prev : u, &scale, &late, &payload, p_plant, x_next);
+        memcpy(x, x_next, sizeof x);
+        step_dt = (real_t)(((real_t)sc->control_period - late) / (real_t)sc->plant_substeps);
+      }
     }
     for (s = 0; s < sc->plant_substeps; s++) {
-      advance(x, u, &scale, &step_dt, &payload, p_plant, x_next);
+      advance(x, u_step, &scale, &step_dt, &payload, p_plant, x_next);
       memcpy(x, x_next, sizeof x);
     }
     memcpy(u_prev, u, sizeof u);

@@ -120,6 +120,7 @@ static const scenario_key_t KEYS[] = {
     {"jitter", 0, AT(jitter), 1, 0, 1, KEY_REAL},
     {"log_every", 0, AT(log_every), 1, 1, 1e12, KEY_WHOLE},
     {"p_star_table", 0, AT(p_star_table), 1, 0, 1, KEY_WHOLE},
+    {"jitter_mean", 0, AT(jitter_mean), 1, 0, 1, KEY_WHOLE},
 #if MODEL_P_SIZE > 0
     {"p", 0, AT(p), MODEL_P_SIZE, 0, 1e12, KEY_REAL},
 #endif

@@ -41,6 +41,9 @@ typedef struct {
   double log_every;             /* write every k-th period to the output (1: all) */
   double p_star_table;          /* 1: P* of every reference row from a table made before the loop
                                    (reference_load), controller_law each period; 0: controller_step */
+  double jitter_mean;           /* 1: under jitter, one plant step of the period with the period's mean voltage
+                                   (late x previous + rest x new, per period); 0: the late part and the rest as
+                                   two steps (exact zero-order hold) */
   double p[SCENARIO_P_CAP];     /* the controller's runtime parameters (MODEL_P_SIZE; default nominal) */
   double plant_p[SCENARIO_PLANT_P_CAP];   /* the plant's true coefficients (MODEL_PLANT_P_SIZE; default the
                                              scenario's, the header's PLANT_P_NOMINAL) */

@@ -213,7 +213,8 @@ def _manifest(out: Path, spec: Spec, setup: Setup, arm_args: list[str]) -> dict:
                 "modes": [r.name for r in spec.modes], "spec_path": str(spec.path), "arm_args": arm_args,
                 "trajectory": str(spec.trajectory) if spec.trajectory else "", "duration": spec.duration,
                 "failure_mm": spec.failure_mm, "map": list(spec.map_axes or ()), "spec": spec.text,
-                "distributions": {name: d.kind for name, d in spec.params.items()}}
+                "distributions": {name: d.kind for name, d in spec.params.items()},
+                "jitter_step": spec.jitter_step}
     path = out / MANIFEST
     if path.exists() or any((out / PARTS).glob("part-*.parquet")):
         old = _old_manifest(out)
@@ -312,7 +313,7 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
-    setup = spec_setup(setup, spec.params)
+    setup = spec_setup(setup, spec.params, spec.jitter_step)
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
     done, corrupt = done_runs(out, spec) if (out / PARTS).is_dir() else ({}, {})

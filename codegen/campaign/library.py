@@ -58,6 +58,7 @@ class Library:
         sc.voltage_limit = voltage_limit(c, faults)
         sc.log_every = 1.0
         sc.p_star_table = 1.0 if c.load_from == "table" else 0.0
+        sc.jitter_mean = 1.0 if setup.scenario.jitter_step == "mean" else 0.0
         for name, values, size in (("p", p, self.p_size), ("plant_p", plant_p, self.plant_p_size)):
             default = controller_vector(setup) if name == "p" else plant_vector(setup)
             values = default if values is None else [float(v) for v in values]

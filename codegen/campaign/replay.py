@@ -49,7 +49,8 @@ def replay(setup: Setup, table_path, index: int, out: Path, progress: Progress =
         raise UsageError(f"--index {index}: no such run in {table_path} (runs 0..{table.num_rows - 1})")
     row = rows[0]
     out = Path(out)
-    setup = spec_setup(setup, manifest["distributions"])      # the names of the swept parameters
+    # the names of the swept parameters; campaigns from before jitter_step ran "split"
+    setup = spec_setup(setup, manifest["distributions"], manifest.get("jitter_step", "split"))
     loop = prepare_loop(setup, out, progress, trajectory=manifest["trajectory"] or None)
     n, ts = setup.arm.n, setup.controller.control_period
     m = cut_reference(loop.ref.matrix(), manifest["duration"])

@@ -17,6 +17,11 @@ and every error comes before a cluster starts.
 Draws are reproducible whatever runs them: Latin hypercube strata are computed over the whole
 campaign from the campaign seed, plain random draws from ``default_rng([seed, draw])``, and each
 draw's fault seed from ``default_rng([seed, draw, 1])`` - nothing depends on batching or workers.
+
+A late command (``jitter``) is integrated as one plant step with the period's mean voltage
+(``[scenario] jitter_step = "mean"``, the default of campaigns and tuning: half the plant steps of a
+jittered run) or as ``run`` does by default, the late part and the rest as two steps (``"split"``);
+the two differ by at most ``JITTER_MEAN_TOL_MM`` in a run's max error (tests/test_campaign.py).
 """
 from __future__ import annotations
 
@@ -31,7 +36,7 @@ import numpy as np
 
 from ..description import parameters as rt
 from ..description.schema import ArmFileError, Table, read_toml
-from ..description.settings import Setup
+from ..description.settings import JITTER_STEPS, Setup
 from ..paths import UsageError
 from ..simulation.closed_loop import RUNS, Run
 from ..simulation.faults import Faults
@@ -43,6 +48,9 @@ LHS_STREAM = 2 ** 32     # default_rng([seed, LHS_STREAM]): the Latin hypercube'
 MAX_FAULT_SEED = 2 ** 53  # the harness reads the seed as a double: integers up to 2^53 are exact
 NORMAL_EDGE = 1e-12       # quantiles of the normal clipped to (edge, 1 - edge): no infinite draw
 MAX_DRAWS = 100_000       # draws per campaign: the client's plan of 1e5 draws x 4 modes takes ~6 s and 0.5 GB
+JITTER_STEP = "mean"      # campaigns' and tuning's default [scenario] jitter_step
+JITTER_MEAN_TOL_MM = 0.05  # mm: a run's max error, jitter_step "mean" against "split" (measured at most
+                           # 0.006 on the built-in arm's robustness draws, see docs/campaigns.md)
 
 
 @dataclass(frozen=True)
@@ -91,9 +99,12 @@ def model_names(setup: Setup) -> list[str]:
     return names + [f"controller.{f}" for f in rt.CONTROLLER_FIELDS]
 
 
-def spec_setup(setup: Setup, names) -> Setup:
+def spec_setup(setup: Setup, names, jitter_step: str | None = None) -> Setup:
     """The setup a campaign that sweeps the parameters ``names`` builds: the plant's coefficients
-    runtime when it sweeps plant.*, the controller's settings runtime when it sweeps controller.*."""
+    runtime when it sweeps plant.*, the controller's settings runtime when it sweeps controller.*;
+    the spec's ``jitter_step`` (None: the arm file's)."""
+    if jitter_step is not None:
+        setup = replace(setup, scenario=replace(setup.scenario, jitter_step=jitter_step))
     if any(n.startswith("plant.") for n in names):
         setup = rt.with_plant_runtime(setup)
     fields = [n.removeprefix("controller.") for n in names if n.startswith("controller.")]
@@ -153,6 +164,7 @@ class Spec:
     trajectory: Path | None
     params: dict              # name -> Distribution, sorted by name
     map_axes: tuple[str, str] | None
+    jitter_step: str = JITTER_STEP   # how a late command is integrated (description.settings.JITTER_STEPS)
 
     def digest(self) -> str:
         """What makes two campaigns' runs the same (resume checks it): seed, draws, sampling, modes,
@@ -160,6 +172,8 @@ class Spec:
         trajectory = hashlib.sha256(self.trajectory.read_bytes()).hexdigest() if self.trajectory else ""
         what = [self.seed, self.runs, self.sampling, [r.name for r in self.modes], self.duration, trajectory,
                 {name: [d.kind, list(d.args)] for name, d in self.params.items()}]
+        if self.jitter_step != "split":        # campaigns of before this option ran "split"
+            what.append(self.jitter_step)
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()
 
 
@@ -241,6 +255,7 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     duration = (s.number("duration", lo=setup.scenario.settle, lo_open=True, unit="s")
                 if s.has("duration") else None)
     trajectory = s.string("trajectory", None) if s.has("trajectory") else None
+    jitter_step = s.string("jitter_step", JITTER_STEP, choices=JITTER_STEPS)
     if trajectory is not None and not _is_file(path.parent / trajectory):
         trajectory = s.error("trajectory", f"a trajectory file (relative to the spec's folder {path.parent})",
                              trajectory)
@@ -280,7 +295,7 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     if traj is not None:
         load_trajectory(traj, setup)      # TrajectoryError: before a cluster starts or --out is made
     return Spec(path, text, seed, n, sampling, tuple(MODE_NAMES[m] for m in mode_names), batch, failure_mm,
-                duration, traj, params, tuple(axes) if axes else None)
+                duration, traj, params, tuple(axes) if axes else None, jitter_step)
 
 
 def _is_file(path: Path) -> bool:

@@ -152,7 +152,7 @@ def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: i
 def build(setup: Setup, spec: Spec, out: Path, connection, quantile: float, progress: Progress) -> Tuner:
     """Generate and build the harness once (controller settings runtime)."""
     base = {f: getattr(setup.controller, f) for f in SPACE}
-    setup = rt.with_controller_runtime(spec_setup(setup, spec.params), tuple(SPACE))
+    setup = rt.with_controller_runtime(spec_setup(setup, spec.params, spec.jitter_step), tuple(SPACE))
     loop = prepare_loop(setup, out / "build", progress, trajectory=spec.trajectory)
     ref = engine.cut_reference(loop.ref.matrix(), spec.duration)
     np.save(out / "build" / engine.REFERENCE, ref)

@@ -44,6 +44,9 @@ LOAD_FROM = ("reference", "measured", "table")
 
 # the plant's integrators (model.plant.TABLEAUS; *_frozen: mass matrix once per step)
 PLANT_INTEGRATORS = ("rk4", "rk3", "heun", "ralston", "rk4_frozen", "rk3_frozen", "heun_frozen")
+# a late command (fault "jitter"): "split" = the late part with the previous voltage and the rest with the
+# new one (two plant steps); "mean" = one step of the period with the period's mean voltage
+JITTER_STEPS = ("split", "mean")
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,7 @@ class Scenario:
     ramp: float               # s, smooth start from rest and stop
     settle: float             # s, errors are reported after this time
     plant_integrator: str = "rk3"   # explicit Runge-Kutta of the plant: PLANT_INTEGRATORS
+    jitter_step: str = "split"      # how a late command is integrated: JITTER_STEPS
 
 
 @dataclass(frozen=True)
@@ -180,6 +184,7 @@ def read_scenario(t: Table) -> Scenario:
         friction_speed=t.number("friction_speed", 1.0, lo=0.0, lo_open=True, unit="rad/s"),
         plant_substeps=t.integer("plant_substeps", 1, lo=1),
         plant_integrator=t.string("plant_integrator", "rk3", choices=PLANT_INTEGRATORS),
+        jitter_step=t.string("jitter_step", "split", choices=JITTER_STEPS),
         path_origin=t.vector("path_origin", (0.0, 0.0, 0.67183)),
         amplitude=t.number("amplitude", 0.05, unit="m"),
         wavenumber=t.number("wavenumber", 10.0, unit="rad/m"),

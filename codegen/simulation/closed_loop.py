@@ -178,13 +178,17 @@ def simulate(setup: Setup, ref: Reference, run: Run, fns: LoopFunctions | None =
         payload = f.payload_mass if f.payload_mass > 0 and t >= f.payload_time else 0.0
         if plant_p_step is not None and t >= plant_p_step[0]:
             plant_extra = with_p(fns.plant, np.array(plant_p_step[1], dtype=float))
-        step_dt = dt
+        step_dt, u_step = dt, u
         if f.jitter > 0:
             late = f.jitter * rng.uniform() * ts
-            x = plant(x, u if u_prev is None else u_prev, scale, late, payload)[0].copy()
-            step_dt = (ts - late) / sc.plant_substeps
+            before = u if u_prev is None else u_prev
+            if sc.jitter_step == "mean":       # one step with the period's mean voltage (loop.c's order)
+                u_step = (late * before + (ts - late) * u) / ts
+            else:
+                x = plant(x, before, scale, late, payload)[0].copy()
+                step_dt = (ts - late) / sc.plant_substeps
         for _ in range(sc.plant_substeps):
-            x = plant(x, u, scale, step_dt, payload)[0].copy()
+            x = plant(x, u_step, scale, step_dt, payload)[0].copy()
         u_prev = u
     return log
 

@@ -83,6 +83,8 @@ FIELDS = (
     _f("log_every", "double", "1", "periods", 1, 1e12, WHOLE, False, "write every k-th period to the output"),
     _f("p_star_table", "double", "1", "-", 0, 1, WHOLE, False,
        "1: P* of every reference row from a table made before the loop, controller_law each period"),
+    _f("jitter_mean", "double", "1", "-", 0, 1, WHOLE, False,
+       "1: a late command integrated as one plant step with the period's mean voltage (jitter_step = mean)"),
     _f("p", "double", "p", "-", 0, COEFFICIENT_HI, REAL, False, "the controller's runtime parameters"),
     _f("plant_p", "double", "plant_p", "-", 0, COEFFICIENT_HI, REAL, False, "the plant's true coefficients"),
 )
