@@ -51,6 +51,7 @@ class Case:
     load_from: str = "reference"     # [controller] load_from: "reference" | "measured" | "table"
     pid_angle: str = "output"        # [controller] pid_angle: "output" | "motor"
     adapt: bool = False              # [controller] adapt (online identification of the runtime entries)
+    jitter: str = "none"             # the short run's delay fault: "none", or [scenario] jitter_step "split" | "mean"
 
     def label(self) -> str:
         d = asdict(self)
@@ -78,6 +79,7 @@ def cases(draw, max_joints: int = 7) -> Case:
         load_from=draw(st.sampled_from(("reference", "measured", "table"))),
         pid_angle=draw(st.sampled_from(("output", "motor"))),
         adapt=draw(st.booleans()),
+        jitter=draw(st.sampled_from(("none", "split", "mean"))),
     )
 
 
@@ -123,6 +125,8 @@ def _shared(case: Case) -> str:
                  f"k_d = {0.8 * motor!r}\n")
     elif case.controller == "partial":
         text += f"k_p = {20.0 * motor!r}\n"
+    if case.jitter != "none":
+        text += f'[scenario]\njitter_step = "{case.jitter}"\n'
     return text
 
 
@@ -257,17 +261,19 @@ def check(case: Case, folder: Path, runs=None) -> dict:
     else:
         compile_strictly(gen, case.precision)
         times["compile"] = clock()
-    times.update(short_run(case.label(), arm_args, move, gen, folder, runs, clock))
+    times.update(short_run(case.label(), arm_args, move, gen, folder, runs, clock, case.jitter != "none"))
     return {"outcome": "accepted", "seconds": {k: round(v, 2) for k, v in times.items()}}
 
 
-def short_run(label: str, arm_args: list[str], move: Path, gen: Path, folder: Path, runs, clock) -> dict:
+def short_run(label: str, arm_args: list[str], move: Path, gen: Path, folder: Path, runs, clock,
+              late: bool = False) -> dict:
     from codegen.commands.cli import load
     from codegen.export.catalog import all_exports
     from codegen.export.finite import check_finite
     from codegen.export.render import render, write
     from codegen.simulation.closed_loop import RUNS, LoopFunctions, initial_plant_state, log_columns, simulate
     from codegen.simulation.compare import first_difference
+    from codegen.simulation.faults import NONE, Faults
     from codegen.simulation.harness import Loop, build_harness
     from codegen.simulation.harness_io import read_reference, write_reference
     from codegen.simulation.trajectory import reference
@@ -285,7 +291,8 @@ def short_run(label: str, arm_args: list[str], move: Path, gen: Path, folder: Pa
     loop = Loop(setup, folder, exe, ref_csv, ref, initial_plant_state(setup, ref))
     fns = LoopFunctions.of(setup)
     for run in RUNS if runs is None else [r for r in RUNS if r.name in runs]:
-        c_log, py_log = loop.run_c(run, run.name), simulate(setup, ref, run, fns)
+        faults = Faults(seed=5, jitter=0.5) if late else NONE     # the arm file's jitter_step integrates it
+        c_log, py_log = loop.run_c(run, run.name, faults), simulate(setup, ref, run, fns, faults=faults)
         assert np.isfinite(py_log).all(), f"{label}: run {run.name}: the Python loop is not finite"
         first = first_difference(c_log, py_log, log_columns(setup.arm.n), 0.0)
         assert first is None, (f"{label}: run {run.name}: C differs from Python first at period {first[0]}, "
