@@ -3,14 +3,15 @@ efficiency, and the per-run overhead against the bare harness (libuwh called in 
 process, and the uwharness executable started once per run).
 
     PYTHONPATH=TREE python bench/campaign_scaling.py [--arm default|pr2|ur10] [--draws 100] [--exe-runs 40]
-        [--out results/campaign_bench]
+        [--rounds 1] [--out results/campaign_bench]
 
 TREE: the checkout whose codegen is measured (``.``, or an older commit's export for a before/after).
 Writes OUT/scaling.json (and prints it). The runs of the built-in arm are the example spec's
 (examples/campaigns/puma3_robustness.toml, the whole 2.6 s path); those of a URDF arm (bench/arms.py)
 the built-in tune spec's draws along its example trajectory in the four modes. Every configuration
 runs the same closed loops. The machine may be shared: the 1-minute load average is recorded with
-each figure.
+each figure; ``--rounds``: the 1- and 2-worker campaigns alternated that many times, each figure the
+median of its rounds and the scaling the median of each round's own ratio (the two side by side in time).
 """
 from __future__ import annotations
 
@@ -85,6 +86,7 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=100, help="parameter draws (x 4 modes = runs per configuration)")
     ap.add_argument("--exe-runs", type=int, default=40, help="runs of the executable, one process each")
     ap.add_argument("--arm", choices=ARMS, default="default")
+    ap.add_argument("--rounds", type=int, default=1, help="1- and 2-worker campaigns alternated this many times")
     ap.add_argument("--out", default="results/campaign_bench")
     args = ap.parse_args()
     out = Path(args.out)
@@ -96,17 +98,26 @@ def main() -> None:
     spec = read_spec(spec_path, setup, args.draws)
     rows = plan(spec)
     command = (f"PYTHONPATH=TREE python bench/campaign_scaling.py --arm {args.arm} --draws {args.draws} "
-               f"--exe-runs {args.exe_runs}")
+               f"--exe-runs {args.exe_runs}" + (f" --rounds {args.rounds}" if args.rounds > 1 else ""))
     result = {"command": command, "tree": str(Path(codegen.__file__).resolve().parent.parent), "arm": setup.arm.name,
               "spec": str(SPEC.relative_to(ROOT)) if args.arm == "default" else "the built-in tune spec, 4 modes",
               "runs": len(rows), "cpu": platform.processor() or platform.machine(),
               "cores": os.cpu_count(), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    rates = {1: [], 2: []}
+    for k in range(args.rounds):
+        for workers in (1, 2):
+            folder = out / f"workers_{workers}"
+            if folder.exists():
+                shutil.rmtree(folder)              # a fresh campaign each round, not a resume
+            run_campaign(setup, spec, folder, workers=workers)
+            result[f"workers_{workers}"] = timing = json.loads((folder / "timing.json").read_text())
+            rates[workers].append(timing["runs_per_s"])
+            print(f"round {k + 1}: {workers} worker(s): {timing['runs_per_s']:.2f} runs/s", flush=True)
     for workers in (1, 2):
-        folder = out / f"workers_{workers}"
-        run_campaign(setup, spec, folder, workers=workers)
-        result[f"workers_{workers}"] = timing = json.loads((folder / "timing.json").read_text())
+        timing = result[f"workers_{workers}"]
+        timing["runs_per_s_rounds"] = rates[workers]
+        timing["runs_per_s"] = float(np.median(rates[workers]))
         timing["runs_per_s_per_core"] = timing["runs_per_s"] / min(workers, os.cpu_count() or 1)
-        print(f"{workers} worker(s): {timing['runs_per_s']:.2f} runs/s", flush=True)
     setup = spec_setup(setup, spec.params, spec.jitter_step)
     loop = prepare_loop(setup, out / "bare", trajectory=trajectory)
     result["bare_library"] = bare_library(loop, spec, rows, setup)
@@ -114,7 +125,7 @@ def main() -> None:
     if spec.duration is None:
         result["bare_executable"] = bare_executable(loop, exe_rows, setup, out / "bare")
     one, two, bare = result["workers_1"], result["workers_2"], result["bare_library"]
-    result["scaling_efficiency_2_workers"] = two["runs_per_s"] / (2 * one["runs_per_s"])
+    result["scaling_efficiency_2_workers"] = float(np.median([b / (2 * a) for a, b in zip(rates[1], rates[2])]))
     result["overhead_per_run_ms_1_worker"] = 1e3 / one["runs_per_s"] - bare["per_run_ms"]
     result["overhead_fraction_1_worker"] = result["overhead_per_run_ms_1_worker"] / bare["per_run_ms"]
     import pyarrow.parquet as pq
