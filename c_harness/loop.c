@@ -1,8 +1,9 @@
 /* Per control period k (t_k = k Ts, one reference row each): sample the plant (measure), apply the
  * sensor faults, run controller_step, log the row, then advance the plant plant_substeps integrator
  * steps with the voltage held (plant_step_unloaded while the payload is 0) (after the late part of the previous
- * command under jitter, or with the period's mean voltage under jitter_mean); with a P* table, controller_law with the row's P* instead of controller_step; k_v and M_fr
- * are scaled from the first period with t_k >= friction_step_time. codegen/simulation/closed_loop.py
+ * command under jitter, or with the period's mean voltage under jitter_mean); with a P* table, controller_law
+ * with the row's P* instead of controller_step; k_v and M_fr are scaled from the first period with
+ * t_k >= friction_step_time. codegen/simulation/closed_loop.py
  * does the same with the same CasADi functions, in the same order. */
 #include "loop.h"
 

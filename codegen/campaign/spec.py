@@ -21,7 +21,7 @@ draw's fault seed from ``default_rng([seed, draw, 1])`` - nothing depends on bat
 A late command (``jitter``) is integrated as one plant step with the period's mean voltage
 (``[scenario] jitter_step = "mean"``, the default of campaigns and tuning: half the plant steps of a
 jittered run) or as ``run`` does by default, the late part and the rest as two steps (``"split"``);
-the two differ by at most ``JITTER_MEAN_TOL_MM`` in a run's max error (tests/test_campaign.py).
+the two differ by at most ``JITTER_MEAN_TOL_MM`` in a run's max error (tests/test_jitter_step.py).
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ NORMAL_EDGE = 1e-12       # quantiles of the normal clipped to (edge, 1 - edge):
 MAX_DRAWS = 100_000       # draws per campaign: the client's plan of 1e5 draws x 4 modes takes ~6 s and 0.5 GB
 JITTER_STEP = "mean"      # campaigns' and tuning's default [scenario] jitter_step
 JITTER_MEAN_TOL_MM = 0.05  # mm: a run's max error, jitter_step "mean" against "split" (measured at most
-                           # 0.006 on the built-in arm's robustness draws, see docs/campaigns.md)
+                           # 0.034 on 400 runs of the built-in arm's robustness spec, docs/campaigns.md)
 
 
 @dataclass(frozen=True)
