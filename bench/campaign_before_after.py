@@ -40,7 +40,7 @@ def child(arm: str, folder: Path, draws: int) -> None:
     setup, trajectory = setup_of(arm)
     folder.mkdir(parents=True, exist_ok=True)
     spec = read_spec(SPEC if arm == "default" else tune_spec(folder, trajectory), setup, draws)
-    built = spec_setup(setup, spec.params, *([spec.jitter_step] if hasattr(spec, "jitter_step") else []))  # older trees: none
+    built = spec_setup(setup, spec.params, *([spec.step_for(setup)] if hasattr(spec, "step_for") else []))  # older trees: none
     start, ready = time.perf_counter(), folder / "library.json"
     if ready.is_file():          # built in an earlier round (CMake would rebuild the rewritten sources)
         from codegen.simulation.closed_loop import initial_plant_state

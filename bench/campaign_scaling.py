@@ -89,6 +89,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=1, help="1- and 2-worker campaigns alternated this many times")
     ap.add_argument("--out", default="results/campaign_bench")
     args = ap.parse_args()
+    if args.rounds < 1:
+        ap.error("--rounds: at least 1")
     out = Path(args.out)
     if out.exists():
         shutil.rmtree(out)
@@ -118,7 +120,7 @@ def main() -> None:
         timing["runs_per_s_rounds"] = rates[workers]
         timing["runs_per_s"] = float(np.median(rates[workers]))
         timing["runs_per_s_per_core"] = timing["runs_per_s"] / min(workers, os.cpu_count() or 1)
-    setup = spec_setup(setup, spec.params, spec.jitter_step)
+    setup = spec_setup(setup, spec.params, spec.step_for(setup))
     loop = prepare_loop(setup, out / "bare", trajectory=trajectory)
     result["bare_library"] = bare_library(loop, spec, rows, setup)
     exe_rows = rows[:args.exe_runs]

@@ -8,7 +8,7 @@ on one core, the two alternated in one process, and how far apart the runs' max 
 The built-in arm runs examples/campaigns/puma3_robustness.toml, a URDF arm the built-in tune spec along
 its example trajectory, both in the four modes (draws x 4 runs), through libuwh as a campaign task
 does; ``--plant-integrator``: the arm file's ``[scenario] plant_integrator`` for both (default the
-file's, rk3). Writes results/jitter_step_ARM.json (the load average recorded per round).
+file's, rk3). Writes results/jitter_step_ARM_INTEGRATOR.json (the load average recorded per round).
 """
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def main() -> None:
                                     "run_of_max": int(diff.argmax()),
                                     "relative_max": float((diff / np.array(errors["split"])).max())},
               "load_average_1min_per_round": loads}
-    out = Path(args.out) if args.out else ROOT / "results" / f"jitter_step_{args.arm}.json"
+    out = Path(args.out) if args.out else ROOT / "results" / f"jitter_step_{args.arm}_{setup.scenario.plant_integrator}.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

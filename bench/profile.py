@@ -134,7 +134,7 @@ def tune_rows(setup, trajectory, runs: int, modes, tuning: bool) -> tuple:
                                     + "]")
         path.write_text(text + f"\n[scenario]\ntrajectory = {json.dumps(str(Path(traj).resolve()))}\n")
         spec = read_spec(path, setup, runs)
-    built = spec_setup(setup, spec.params, *([spec.jitter_step] if hasattr(spec, "jitter_step") else []))  # older trees: none
+    built = spec_setup(setup, spec.params, *([spec.step_for(setup)] if hasattr(spec, "step_for") else []))  # older trees: none
     if tuning:                          # as the tuner builds it: the controller's settings runtime
         from codegen.campaign.tune import SPACE
         from codegen.description.parameters import with_controller_runtime

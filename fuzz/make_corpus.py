@@ -25,7 +25,7 @@ def _write(folder: Path, name: str, values) -> None:
 FAULT_LINES = ("seed = 12345", "noise_x2 = 0.01", "noise_current = 0.001", "encoder_counts = 4096",
                "payload_mass = 0.5", "payload_time = 0.01", "friction_step2_time = 0.015",
                "friction_step2_scale = 2.0", "voltage_limit = 24.0", "stuck_start = 0.005", "stuck_periods = 3",
-               "jitter = 0.5", "log_every = 2", "p_star_table = 1")
+               "jitter = 0.5", "jitter_mean = 1", "log_every = 2", "p_star_table = 1")
 
 
 def harness_corpus():

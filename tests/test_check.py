@@ -187,6 +187,8 @@ def test_the_users_compiler_flags_are_honoured(capsys, monkeypatch, tmp_path, fo
     assert status == 1 and numerics["status"] == "fail", out
     assert numerics["data"]["compiler"][:3] == ["gcc", "-O1", "-ffast-math"]
     assert "allowed 0" in numerics["details"] and "unset CFLAGS" in numerics["todo"]
+    tiny = float("5e-324")                 # the smallest subnormal, multiplied at run time below
+    assert tiny * 1.5 > 0, "loading the -ffast-math library set flush-to-zero in the checker's process"
 
 
 def test_a_float_folder_passes_within_the_ulp_bound(capsys, tmp_path):

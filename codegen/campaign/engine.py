@@ -214,10 +214,16 @@ def _manifest(out: Path, spec: Spec, setup: Setup, arm_args: list[str]) -> dict:
                 "trajectory": str(spec.trajectory) if spec.trajectory else "", "duration": spec.duration,
                 "failure_mm": spec.failure_mm, "map": list(spec.map_axes or ()), "spec": spec.text,
                 "distributions": {name: d.kind for name, d in spec.params.items()},
-                "jitter_step": spec.jitter_step}
+                "jitter_step": setup.scenario.jitter_step}
     path = out / MANIFEST
     if path.exists() or any((out / PARTS).glob("part-*.parquet")):
         old = _old_manifest(out)
+        before = old.get("jitter_step", "split")         # campaigns from before the option ran "split"
+        if old.get("digest") == manifest["digest"] and before != manifest["jitter_step"]:
+            raise UsageError(f"--out {out}: holds runs of this spec made with jitter_step = {before!r}, and this "
+                             f"campaign runs {manifest['jitter_step']!r} (a late command as "
+                             f"{'two plant steps' if before == 'split' else 'one step with the mean voltage'} there): "
+                             f"set [scenario] jitter_step = {before!r} in the spec to resume them, or give another --out")
         if (old.get("digest"), old.get("arm_sha256")) != (manifest["digest"], manifest["arm_sha256"]):
             raise UsageError(f"--out {out}: holds a campaign of another spec, run count or arm "
                              f"({old.get('spec_path')}, "
@@ -313,7 +319,7 @@ def run_campaign(setup: Setup, spec: Spec, out: Path, workers: int | None = None
                  progress: Progress = QUIET, arm_args: list[str] | None = None) -> Path:
     """Runs (or resumes) the campaign into ``out``; returns the path of the final table."""
     out = Path(out)
-    setup = spec_setup(setup, spec.params, spec.jitter_step)
+    setup = spec_setup(setup, spec.params, spec.step_for(setup))
     manifest = _manifest(out, spec, setup, arm_args or [])
     rows = plan(spec)
     done, corrupt = done_runs(out, spec) if (out / PARTS).is_dir() else ({}, {})
@@ -341,7 +347,8 @@ def _campaign(setup, spec, out, rows, done, todo, manifest, connection, progress
     (out / (MANIFEST + ".tmp")).write_text(json.dumps(manifest, indent=2) + "\n")
     os.replace(out / (MANIFEST + ".tmp"), out / MANIFEST)
     (out / PARTS).mkdir(exist_ok=True)
-    progress(f"{len(rows)} runs ({spec.runs} draws x {len(spec.modes)} modes, {len(ref)} periods each): "
+    progress(f"{len(rows)} runs ({spec.runs} draws x {len(spec.modes)} modes, {len(ref)} periods each, "
+             f"jitter_step {setup.scenario.jitter_step}): "
              f"{len(done)} already in {out / PARTS}, {len(todo)} to run")
     ctx = Context(str((loop.exe.parent / library.LIBRARY_NAME).resolve()), str((out / REFERENCE).resolve()),
                   setup, tuple(float(v) for v in loop.x0))

@@ -19,9 +19,10 @@ campaign from the campaign seed, plain random draws from ``default_rng([seed, dr
 draw's fault seed from ``default_rng([seed, draw, 1])`` - nothing depends on batching or workers.
 
 A late command (``jitter``) is integrated as one plant step with the period's mean voltage
-(``[scenario] jitter_step = "mean"``, the default of campaigns and tuning: half the plant steps of a
-jittered run) or as ``run`` does by default, the late part and the rest as two steps (``"split"``);
-the two differ by at most ``JITTER_MEAN_TOL_MM`` in a run's max error (tests/test_jitter_step.py).
+(``jitter_step = "mean"``: half the plant steps of a jittered run) or as ``run`` does by default, the
+late part and the rest as two steps (``"split"``): the spec's ``[scenario] jitter_step``, else the arm
+file's, else ``JITTER_STEP`` (``Spec.step_for``); the two differ by at most ``JITTER_MEAN_TOL_MM`` in a
+run's max error (tests/test_jitter_step.py).
 """
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ LHS_STREAM = 2 ** 32     # default_rng([seed, LHS_STREAM]): the Latin hypercube'
 MAX_FAULT_SEED = 2 ** 53  # the harness reads the seed as a double: integers up to 2^53 are exact
 NORMAL_EDGE = 1e-12       # quantiles of the normal clipped to (edge, 1 - edge): no infinite draw
 MAX_DRAWS = 100_000       # draws per campaign: the client's plan of 1e5 draws x 4 modes takes ~6 s and 0.5 GB
-JITTER_STEP = "mean"      # campaigns' and tuning's default [scenario] jitter_step
+JITTER_STEP = "mean"      # campaigns' and tuning's jitter_step where neither the spec nor the arm file gives one
 JITTER_MEAN_TOL_MM = 0.05  # mm: a run's max error, jitter_step "mean" against "split" (measured at most
                            # 0.034 on 400 runs of the built-in arm's robustness spec, docs/campaigns.md)
 
@@ -102,7 +103,7 @@ def model_names(setup: Setup) -> list[str]:
 def spec_setup(setup: Setup, names, jitter_step: str | None = None) -> Setup:
     """The setup a campaign that sweeps the parameters ``names`` builds: the plant's coefficients
     runtime when it sweeps plant.*, the controller's settings runtime when it sweeps controller.*;
-    the spec's ``jitter_step`` (None: the arm file's)."""
+    with ``jitter_step`` (``Spec.step_for``; None: the setup's as it is)."""
     if jitter_step is not None:
         setup = replace(setup, scenario=replace(setup.scenario, jitter_step=jitter_step))
     if any(n.startswith("plant.") for n in names):
@@ -164,7 +165,11 @@ class Spec:
     trajectory: Path | None
     params: dict              # name -> Distribution, sorted by name
     map_axes: tuple[str, str] | None
-    jitter_step: str = JITTER_STEP   # how a late command is integrated (description.settings.JITTER_STEPS)
+    jitter_step: str | None = None   # [scenario] jitter_step (description.settings.JITTER_STEPS); None: not given
+
+    def step_for(self, setup: Setup) -> str:
+        """The jitter step this campaign runs on ``setup``'s arm: the spec's, the arm file's, JITTER_STEP."""
+        return self.jitter_step or setup.scenario.jitter_step or JITTER_STEP
 
     def digest(self) -> str:
         """What makes two campaigns' runs the same (resume checks it): seed, draws, sampling, modes,
@@ -172,8 +177,6 @@ class Spec:
         trajectory = hashlib.sha256(self.trajectory.read_bytes()).hexdigest() if self.trajectory else ""
         what = [self.seed, self.runs, self.sampling, [r.name for r in self.modes], self.duration, trajectory,
                 {name: [d.kind, list(d.args)] for name, d in self.params.items()}]
-        if self.jitter_step != "split":        # campaigns of before this option ran "split"
-            what.append(self.jitter_step)
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()
 
 
@@ -255,7 +258,7 @@ def read_spec(path, setup: Setup, runs: int | None = None) -> Spec:
     duration = (s.number("duration", lo=setup.scenario.settle, lo_open=True, unit="s")
                 if s.has("duration") else None)
     trajectory = s.string("trajectory", None) if s.has("trajectory") else None
-    jitter_step = s.string("jitter_step", JITTER_STEP, choices=JITTER_STEPS)
+    jitter_step = s.string("jitter_step", choices=JITTER_STEPS) if s.has("jitter_step") else None
     if trajectory is not None and not _is_file(path.parent / trajectory):
         trajectory = s.error("trajectory", f"a trajectory file (relative to the spec's folder {path.parent})",
                              trajectory)

@@ -144,6 +144,8 @@ def suggest(trial, base: dict, control_period: float) -> dict:
 
 def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: int, prune: bool = True) -> str:
     what = [setup.arm.sha256, spec.digest(), mode, quantile, seed, {k: list(v) for k, v in SPACE.items()}]
+    if spec.step_for(setup) != "split":         # studies from before the option ran "split"
+        what.append(spec.step_for(setup))
     if not prune:
         what.append("no pruning")
     return hashlib.sha256(json.dumps(what, default=str).encode()).hexdigest()
@@ -152,7 +154,7 @@ def _config_digest(setup: Setup, spec: Spec, mode: str, quantile: float, seed: i
 def build(setup: Setup, spec: Spec, out: Path, connection, quantile: float, progress: Progress) -> Tuner:
     """Generate and build the harness once (controller settings runtime)."""
     base = {f: getattr(setup.controller, f) for f in SPACE}
-    setup = rt.with_controller_runtime(spec_setup(setup, spec.params, spec.jitter_step), tuple(SPACE))
+    setup = rt.with_controller_runtime(spec_setup(setup, spec.params, spec.step_for(setup)), tuple(SPACE))
     loop = prepare_loop(setup, out / "build", progress, trajectory=spec.trajectory)
     ref = engine.cut_reference(loop.ref.matrix(), spec.duration)
     np.save(out / "build" / engine.REFERENCE, ref)
@@ -185,8 +187,9 @@ def _tune(setup, spec, out, trials, mode, quantile, seed, connection, holdout_ru
                                 pruner=optuna.pruners.MedianPruner() if prune else optuna.pruners.NopPruner(),
                                 direction="minimize", load_if_exists=True)
     if study.user_attrs.get("digest", digest) != digest:
-        raise UsageError(f"--out {out}: holds a tuning study of another arm, spec, mode, quantile or seed: give "
-                         f"another --out, or delete {out / 'tuning.db'} to start over")
+        raise UsageError(f"--out {out}: holds a tuning study of another arm, spec, mode, quantile, seed or "
+                         f"jitter_step (studies made before that option ran 'split'; tune's default is "
+                         f"{spec.step_for(setup)!r} here): give another --out, or delete {out / 'tuning.db'} to start over")
     study.set_user_attr("digest", digest)
     tuner = build(setup, spec, out, connection, quantile, progress)
     finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)

@@ -69,7 +69,8 @@ class Scenario:
     ramp: float               # s, smooth start from rest and stop
     settle: float             # s, errors are reported after this time
     plant_integrator: str = "rk3"   # explicit Runge-Kutta of the plant: PLANT_INTEGRATORS
-    jitter_step: str = "split"      # how a late command is integrated: JITTER_STEPS
+    jitter_step: str | None = None  # how a late command is integrated: JITTER_STEPS; None (not given):
+                                    # "split" for run and faults, the campaign spec's default for campaigns
 
 
 @dataclass(frozen=True)
@@ -184,7 +185,7 @@ def read_scenario(t: Table) -> Scenario:
         friction_speed=t.number("friction_speed", 1.0, lo=0.0, lo_open=True, unit="rad/s"),
         plant_substeps=t.integer("plant_substeps", 1, lo=1),
         plant_integrator=t.string("plant_integrator", "rk3", choices=PLANT_INTEGRATORS),
-        jitter_step=t.string("jitter_step", "split", choices=JITTER_STEPS),
+        jitter_step=t.string("jitter_step", choices=JITTER_STEPS) if t.has("jitter_step") else None,
         path_origin=t.vector("path_origin", (0.0, 0.0, 0.67183)),
         amplitude=t.number("amplitude", 0.05, unit="m"),
         wavenumber=t.number("wavenumber", 10.0, unit="rad/m"),

@@ -61,14 +61,21 @@ class Build:
     output: str                # the compiler's stderr and stdout (warnings, errors)
 
 
+# Link flags that make GCC (before 13, x86) add crtfastmath.o to a shared library: loading it sets
+# flush-to-zero and denormals-are-zero for the whole process, so every later computation in the
+# checker's process (CasADi's reference values included) would flush subnormals. They are kept for
+# compiling, where they do what the user asked, and left out of the link.
+FTZ_LINK_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-mdaz-ftz")
+
+
 def compile_library(sources, out: Path, flags, cc=("gcc",)) -> Build:
     """C sources (a generated folder's ``*.c``) into the shared library ``out``: each source to an
-    object (``-fPIC``, in parallel, one per core), then linked (``-shared``)."""
+    object (``-fPIC``, in parallel, one per core), then linked (``-shared``, without FTZ_LINK_FLAGS)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     objects = [out.parent / f"{Path(src).stem}.o" for src in sources]
     compiles = [[*cc, *flags, "-fPIC", "-c", str(src), "-o", str(obj)] for src, obj in zip(sources, objects)]
-    link = [*cc, *flags, "-shared", "-o", str(out), *map(str, objects), "-lm"]
+    link = [*cc, *(f for f in flags if f not in FTZ_LINK_FLAGS), "-shared", "-o", str(out), *map(str, objects), "-lm"]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         procs = list(pool.map(run, compiles))
     if all(p.returncode == 0 for p in procs):
